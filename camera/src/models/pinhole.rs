@@ -1,0 +1,42 @@
+//! Rectilinear (pinhole): ρ(θ) = tan θ.
+
+use crate::model::{CameraModel, affine_model, check_focal};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pinhole {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl CameraModel for Pinhole {
+    affine_model!();
+
+    fn model_name(&self) -> &'static str {
+        "pinhole"
+    }
+
+    fn rho(&self, t: f64) -> f64 {
+        t.tan()
+    }
+
+    fn theta_of_rho(&self, rho: f64, theta_hi: f64) -> Option<f64> {
+        let theta = rho.atan();
+        (rho >= 0.0 && theta <= theta_hi).then_some(theta)
+    }
+
+    fn theta_limit(&self) -> f64 {
+        std::f64::consts::FRAC_PI_2
+    }
+
+    fn check(&self) -> Result<(), (&'static str, String)> {
+        check_focal(self.fx, self.fy)
+    }
+
+    fn parameters(&self) -> Vec<(&'static str, f64)> {
+        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
+    }
+}

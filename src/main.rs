@@ -1,0 +1,37 @@
+//! svdist: synthetic surround-view fisheye datasets with exact ground truth, and distance
+//! networks trained on them. This binary is a thin CLI over the workspace crates.
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "svdist",
+    version,
+    about = "Synthetic surround-view fisheye datasets with exact ground truth"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Describe a calibration file: model, size, principal point, θ_max, fields of view.
+    Calib(cli::calib::CalibArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Calib(args) => cli::calib::run(args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
