@@ -57,7 +57,8 @@ pub enum Orientation {
     /// Camera → vehicle rotation, (x, y, z, w).
     Quaternion { quaternion: [f64; 4] },
     /// Optical axis at `yaw_deg` from vehicle +x towards +y (left), tilted `pitch_down_deg`
-    /// below the horizon, then rolled `roll_deg` about the optical axis (clockwise in the image).
+    /// below the horizon, then rolled `roll_deg` about the optical axis (clockwise as seen from
+    /// behind the camera, i.e. the right-hand rule about the viewing direction).
     Angles {
         yaw_deg: f64,
         pitch_down_deg: f64,
@@ -77,7 +78,7 @@ impl Orientation {
             } => {
                 let (yaw, pitch, roll) = (yaw_deg.to_radians(), pitch_down_deg.to_radians(), roll_deg.to_radians());
                 let forward = DVec3::new(pitch.cos() * yaw.cos(), pitch.cos() * yaw.sin(), -pitch.sin());
-                let right = DQuat::from_axis_angle(forward, -roll) * DVec3::new(yaw.sin(), -yaw.cos(), 0.0);
+                let right = DQuat::from_axis_angle(forward, roll) * DVec3::new(yaw.sin(), -yaw.cos(), 0.0);
                 Pose::looking(DVec3::ZERO, forward, right).rotation
             }
         }

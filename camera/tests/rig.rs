@@ -49,7 +49,7 @@ fn roll_turns_the_image_about_the_optical_axis() {
         (level * DVec3::Z - rolled * DVec3::Z).length() < 1e-12,
         "roll moved the optical axis"
     );
-    // Rolled 90° clockwise in the image: the image's right edge now points down.
+    // Rolled 90° clockwise seen from behind: the image's right edge now points down.
     assert!((rolled * DVec3::X - DVec3::new(0.0, 0.0, -1.0)).length() < 1e-12);
 }
 
