@@ -1,3 +1,4 @@
 //! One module per subcommand.
 
 pub mod calib;
+pub mod export_scene;

@@ -1,0 +1,660 @@
+//! The renderer: owns the pipelines and the per-view GPU resources, and turns (scene at time t,
+//! cameras) into frames. Each view is rasterised into the cube's visibility buffer, resolved
+//! exactly per pixel, and read back, in that order.
+
+use std::time::Instant;
+
+use bytemuck::{Pod, Zeroable};
+use glam::DVec3;
+use svdist_camera::{Camera, Pose, RayTable, Rig};
+use svdist_scenes::Scene;
+use wgpu::util::DeviceExt;
+
+use crate::cube;
+use crate::error::RenderError;
+use crate::frame::{Frame, Timings};
+use crate::gpu::Gpu;
+use crate::scene_gpu::GpuScene;
+use crate::settings::RenderSettings;
+
+const SHARED_WGSL: &str = include_str!("shared.wgsl");
+const VISIBILITY_WGSL: &str = include_str!("visibility.wgsl");
+const RESOLVE_WGSL: &str = include_str!("resolve.wgsl");
+
+const FACE_UNIFORM_STRIDE: u64 = 256;
+const WORKGROUP: u32 = 8;
+const MAX_SAMPLES: u32 = 16;
+/// Lenses whose ray tables stay on the GPU between frames (a sequence reuses its four).
+const RAY_CACHE: usize = 8;
+
+/// One camera to render: its lens and its pose in the world.
+#[derive(Clone, Copy, Debug)]
+pub struct View<'a> {
+    pub camera: &'a Camera,
+    /// Camera → world.
+    pub camera_to_world: Pose,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct FaceUniform {
+    index: u32,
+    near: f32,
+    _pad: [u32; 2],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Params {
+    width: u32,
+    height: u32,
+    face_size: u32,
+    face_count: u32,
+    samples: u32,
+    near: f32,
+    _pad: [u32; 2],
+    sun_direction: [f32; 4],
+    sun_color: [f32; 4],
+    ambient: [f32; 4],
+    sky_color: [f32; 4],
+    jitter: [[f32; 4]; MAX_SAMPLES as usize],
+    srgb_to_linear: [[f32; 4]; 64],
+}
+
+/// The cube faces' visibility buffer and depth. Sized for the largest face any lens has needed
+/// so far; a lens with smaller faces draws into the top-left corner through the viewport, so a
+/// rig of lenses with different pitches never reallocates.
+struct CubeTargets {
+    capacity: u32,
+    layers: Vec<wgpu::TextureView>,
+    array_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
+}
+
+/// The packed per-pixel output and its staging copy, sized for a pixel count.
+struct Outputs {
+    pixels: u64,
+    buffer: wgpu::Buffer,
+    staging: wgpu::Buffer,
+}
+
+pub struct Renderer {
+    gpu: Gpu,
+    settings: RenderSettings,
+    scene_layout: wgpu::BindGroupLayout,
+    resolve_layout: wgpu::BindGroupLayout,
+    visibility_pipeline: wgpu::RenderPipeline,
+    resolve_pipeline: wgpu::ComputePipeline,
+    face_bind_group: wgpu::BindGroup,
+    params: wgpu::Buffer,
+    targets: Option<CubeTargets>,
+    outputs: Option<Outputs>,
+    rays: Vec<(Camera, wgpu::Buffer)>,
+}
+
+fn storage_entry(binding: u32, visibility: wgpu::ShaderStages, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// Halton (2, 3) points centred on the pixel: any prefix covers the pixel evenly.
+fn jitter() -> [[f32; 4]; MAX_SAMPLES as usize] {
+    let halton = |mut i: u32, base: u32| {
+        let (mut f, mut r) = (1.0f32, 0.0f32);
+        while i > 0 {
+            f /= base as f32;
+            r += f * (i % base) as f32;
+            i /= base;
+        }
+        r
+    };
+    std::array::from_fn(|k| [halton(k as u32 + 1, 2) - 0.5, halton(k as u32 + 1, 3) - 0.5, 0.0, 0.0])
+}
+
+/// The 256 sRGB-encoded byte values in linear light (IEC 61966-2-1).
+fn srgb_table() -> [[f32; 4]; 64] {
+    std::array::from_fn(|i| {
+        std::array::from_fn(|k| {
+            let c = (4 * i + k) as f64 / 255.0;
+            (if c <= 0.04045 {
+                c / 12.92
+            } else {
+                ((c + 0.055) / 1.055).powf(2.4)
+            }) as f32
+        })
+    })
+}
+
+impl Renderer {
+    pub fn new(settings: RenderSettings) -> Result<Renderer, RenderError> {
+        if !(1..=MAX_SAMPLES).contains(&settings.color_samples) {
+            return Err(RenderError::Settings(format!(
+                "color_samples must be 1..={MAX_SAMPLES}, got {}",
+                settings.color_samples
+            )));
+        }
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !positive(settings.oversampling) || !positive(settings.near) {
+            return Err(RenderError::Settings(format!(
+                "oversampling and near must be positive, got {settings:?}"
+            )));
+        }
+        let gpu = Gpu::new()?;
+        let device = &gpu.device;
+        let both = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::COMPUTE;
+        let compute = wgpu::ShaderStages::COMPUTE;
+        let scene_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("scene"),
+            entries: &[
+                storage_entry(0, both, true),
+                storage_entry(1, both, true),
+                storage_entry(2, both, true),
+                storage_entry(3, compute, true),
+                storage_entry(4, compute, true),
+                storage_entry(5, compute, true),
+            ],
+        });
+        let face_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("face"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: true,
+                    min_binding_size: wgpu::BufferSize::new(size_of::<FaceUniform>() as u64),
+                },
+                count: None,
+            }],
+        });
+        let resolve_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("resolve"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: compute,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                storage_entry(1, compute, true),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: compute,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Uint,
+                        view_dimension: wgpu::TextureViewDimension::D2Array,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                storage_entry(3, compute, false),
+            ],
+        });
+        let module = |label: &str, source: &str| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(format!("{SHARED_WGSL}\n{source}").into()),
+            })
+        };
+        let visibility_module = module("visibility", VISIBILITY_WGSL);
+        let resolve_module = module("resolve", RESOLVE_WGSL);
+        let visibility_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("visibility"),
+            bind_group_layouts: &[Some(&scene_layout), Some(&face_layout)],
+            immediate_size: 0,
+        });
+        let visibility_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("visibility"),
+            layout: Some(&visibility_layout),
+            vertex: wgpu::VertexState {
+                module: &visibility_module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState {
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: wgpu::TextureFormat::Depth32Float,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Greater),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &visibility_module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: wgpu::TextureFormat::Rg32Uint,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let resolve_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("resolve"),
+            bind_group_layouts: &[Some(&scene_layout), Some(&resolve_layout)],
+            immediate_size: 0,
+        });
+        let resolve_pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("resolve"),
+            layout: Some(&resolve_pipeline_layout),
+            module: &resolve_module,
+            entry_point: Some("cs_main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let mut faces = vec![0u8; 6 * FACE_UNIFORM_STRIDE as usize];
+        for f in 0..6 {
+            let u = FaceUniform {
+                index: f as u32,
+                near: settings.near as f32,
+                _pad: [0; 2],
+            };
+            let at = f * FACE_UNIFORM_STRIDE as usize;
+            faces[at..at + size_of::<FaceUniform>()].copy_from_slice(bytemuck::bytes_of(&u));
+        }
+        let face_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("faces"),
+            contents: &faces,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let face_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("faces"),
+            layout: &face_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &face_buffer,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(size_of::<FaceUniform>() as u64),
+                }),
+            }],
+        });
+        let params = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("params"),
+            size: size_of::<Params>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Ok(Renderer {
+            gpu,
+            settings,
+            scene_layout,
+            resolve_layout,
+            visibility_pipeline,
+            resolve_pipeline,
+            face_bind_group,
+            params,
+            targets: None,
+            outputs: None,
+            rays: Vec::new(),
+        })
+    }
+
+    /// The adapter in use, for logs and benchmark reports.
+    pub fn adapter(&self) -> String {
+        self.gpu.describe()
+    }
+
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    /// Uploads a scene's static data once; render it at any time t afterwards.
+    pub fn upload(&self, scene: &Scene) -> Result<GpuScene, RenderError> {
+        GpuScene::new(&self.gpu, scene)
+    }
+
+    /// Renders the four cameras of a rig mounted on the scene's ego vehicle at time t.
+    pub fn render_rig(
+        &mut self,
+        gpu_scene: &GpuScene,
+        scene: &Scene,
+        t: f64,
+        rig: &Rig,
+    ) -> Result<Vec<Frame>, RenderError> {
+        let vehicle_to_world = scene.ego.trajectory.pose_at(t);
+        let views: Vec<View> = rig
+            .cameras
+            .iter()
+            .map(|c| View {
+                camera: &c.camera,
+                camera_to_world: vehicle_to_world * c.extrinsic,
+            })
+            .collect();
+        self.render(gpu_scene, scene, t, &views)
+    }
+
+    /// Renders each view of the scene at time t.
+    pub fn render(
+        &mut self,
+        gpu_scene: &GpuScene,
+        scene: &Scene,
+        t: f64,
+        views: &[View],
+    ) -> Result<Vec<Frame>, RenderError> {
+        if gpu_scene.instance_count() != scene.instances.len() {
+            return Err(RenderError::Scene(
+                "the uploaded scene is not this scene (instance counts differ)".into(),
+            ));
+        }
+        views
+            .iter()
+            .map(|view| self.render_view(gpu_scene, scene, t, view))
+            .collect()
+    }
+
+    fn render_view(&mut self, gpu_scene: &GpuScene, scene: &Scene, t: f64, view: &View) -> Result<Frame, RenderError> {
+        let (width, height) = view.camera.size();
+        let face_count = cube::face_count(view.camera);
+        let face_size =
+            cube::face_size(view.camera, &self.settings).min(self.gpu.device.limits().max_texture_dimension_2d);
+        self.ensure_targets(face_size);
+        self.ensure_outputs(width as u64 * height as u64);
+        let ray_index = self.ray_buffer(view.camera);
+        let device = &self.gpu.device;
+
+        let start = Instant::now();
+        gpu_scene.write_instances(&self.gpu, scene, t, &view.camera_to_world);
+        let scene_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("scene"),
+            layout: &self.scene_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: gpu_scene.vertices.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: gpu_scene.indices.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: gpu_scene.instances.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: gpu_scene.materials.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: gpu_scene.texels.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: gpu_scene.adjacency.as_entire_binding(),
+                },
+            ],
+        });
+        let targets = self.targets.as_ref().expect("ensured above");
+        let mut encoder = device.create_command_encoder(&Default::default());
+        for f in 0..face_count {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("visibility"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &targets.layers[f as usize],
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &targets.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_viewport(0.0, 0.0, face_size as f32, face_size as f32, 0.0, 1.0);
+            pass.set_scissor_rect(0, 0, face_size, face_size);
+            pass.set_pipeline(&self.visibility_pipeline);
+            pass.set_bind_group(0, &scene_group, &[]);
+            pass.set_bind_group(1, &self.face_bind_group, &[f * FACE_UNIFORM_STRIDE as u32]);
+            for i in 0..scene.instances.len() {
+                let triangles = gpu_scene.triangles_of(scene, i);
+                if triangles > 0 {
+                    pass.draw(0..3 * triangles, i as u32..i as u32 + 1);
+                }
+            }
+        }
+        self.gpu.queue.submit([encoder.finish()]);
+        self.gpu.wait()?;
+        let raster = start.elapsed();
+
+        let start = Instant::now();
+        let camera_to_world = view.camera_to_world;
+        let sun = camera_to_world
+            .inverse()
+            .transform_vector(scene.lighting.sun_direction.normalize_or(DVec3::Z));
+        let rgb4 = |c: [f32; 3]| [c[0], c[1], c[2], 0.0];
+        let params = Params {
+            width,
+            height,
+            face_size,
+            face_count,
+            samples: self.settings.color_samples,
+            near: self.settings.near as f32,
+            _pad: [0; 2],
+            sun_direction: [sun.x as f32, sun.y as f32, sun.z as f32, 0.0],
+            sun_color: rgb4(scene.lighting.sun_color),
+            ambient: rgb4(scene.lighting.ambient),
+            sky_color: rgb4(scene.lighting.sky_color),
+            jitter: jitter(),
+            srgb_to_linear: srgb_table(),
+        };
+        self.gpu
+            .queue
+            .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+        let outputs = self.outputs.as_ref().expect("ensured above");
+        let resolve_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("resolve"),
+            layout: &self.resolve_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: self.rays[ray_index].1.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&targets.array_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: outputs.buffer.as_entire_binding(),
+                },
+            ],
+        });
+        let mut encoder = device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.resolve_pipeline);
+            pass.set_bind_group(0, &scene_group, &[]);
+            pass.set_bind_group(1, &resolve_group, &[]);
+            pass.dispatch_workgroups(width.div_ceil(WORKGROUP), height.div_ceil(WORKGROUP), 1);
+        }
+        self.gpu.queue.submit([encoder.finish()]);
+        self.gpu.wait()?;
+        let resolve = start.elapsed();
+
+        let start = Instant::now();
+        let bytes = width as u64 * height as u64 * 12;
+        let mut encoder = device.create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(&outputs.buffer, 0, &outputs.staging, 0, bytes);
+        self.gpu.queue.submit([encoder.finish()]);
+        let slice = outputs.staging.slice(..bytes);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.gpu.wait()?;
+        rx.recv()
+            .map_err(|e| RenderError::Gpu(e.to_string()))?
+            .map_err(|e| RenderError::Gpu(format!("reading the frame back failed: {e}")))?;
+        let frame = {
+            let view = slice.get_mapped_range().map_err(|e| RenderError::Gpu(e.to_string()))?;
+            unpack(width, height, bytemuck::cast_slice(&view))
+        };
+        outputs.staging.unmap();
+        let readback = start.elapsed();
+        Ok(Frame {
+            timings: Timings {
+                raster,
+                resolve,
+                readback,
+            },
+            ..frame
+        })
+    }
+
+    fn ensure_targets(&mut self, face_size: u32) {
+        if self.targets.as_ref().is_some_and(|t| t.capacity >= face_size) {
+            return;
+        }
+        let device = &self.gpu.device;
+        let capacity = face_size;
+        let size = wgpu::Extent3d {
+            width: capacity,
+            height: capacity,
+            depth_or_array_layers: 6,
+        };
+        let visibility = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("visibility"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rg32Uint,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let layers = (0..6)
+            .map(|layer| {
+                visibility.create_view(&wgpu::TextureViewDescriptor {
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_array_layer: layer,
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let array_view = visibility.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        let depth = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("depth"),
+            size: wgpu::Extent3d {
+                depth_or_array_layers: 1,
+                ..size
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Depth32Float,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        });
+        let depth_view = depth.create_view(&Default::default());
+        self.targets = Some(CubeTargets {
+            capacity,
+            layers,
+            array_view,
+            depth_view,
+        });
+    }
+
+    fn ensure_outputs(&mut self, pixels: u64) {
+        if self.outputs.as_ref().is_some_and(|o| o.pixels >= pixels) {
+            return;
+        }
+        let device = &self.gpu.device;
+        let size = pixels * 12;
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("output"),
+            size,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let staging = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("staging"),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        self.outputs = Some(Outputs {
+            pixels,
+            buffer,
+            staging,
+        });
+    }
+
+    /// The lens's ray table on the GPU, computed once per lens.
+    fn ray_buffer(&mut self, camera: &Camera) -> usize {
+        if let Some(i) = self.rays.iter().position(|(c, _)| c == camera) {
+            return i;
+        }
+        let table = RayTable::new(camera);
+        let buffer = self.gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("rays"),
+            contents: bytemuck::cast_slice(&table.rays),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        if self.rays.len() >= RAY_CACHE {
+            self.rays.remove(0);
+        }
+        self.rays.push((*camera, buffer));
+        self.rays.len() - 1
+    }
+}
+
+fn unpack(width: u32, height: u32, words: &[u32]) -> Frame {
+    let n = (width * height) as usize;
+    let mut frame = Frame {
+        width,
+        height,
+        rgb: Vec::with_capacity(3 * n),
+        distance: Vec::with_capacity(n),
+        class: Vec::with_capacity(n),
+        instance: Vec::with_capacity(n),
+        valid: Vec::with_capacity(n),
+        timings: Timings::default(),
+    };
+    for px in words[..3 * n].chunks_exact(3) {
+        frame.distance.push(f32::from_bits(px[0]));
+        frame.class.push((px[1] & 0xff) as u8);
+        frame.instance.push((px[1] >> 8 & 0xffff) as u16);
+        frame.valid.push(px[1] >> 24 & 1 == 1);
+        frame.rgb.extend_from_slice(&px[2].to_le_bytes()[..3]);
+    }
+    frame
+}

@@ -1,0 +1,326 @@
+// The exact resolve: for every fisheye pixel, the exact ray from the lens's ray table, the
+// candidate triangles that the cube's visibility buffer holds around that direction, and an
+// exact ray–triangle intersection. Distance, class and instance come from the pixel-centre ray;
+// colour averages jittered rays.
+
+@group(0) @binding(0) var<storage, read> vertices: array<Vertex>;
+@group(0) @binding(1) var<storage, read> indices: array<u32>;
+@group(0) @binding(2) var<storage, read> instances: array<Instance>;
+
+struct Material {
+    base_color: vec4<f32>,
+    texel_offset: u32,
+    width: u32,
+    height: u32,
+    _pad: u32,
+}
+@group(0) @binding(3) var<storage, read> materials: array<Material>;
+@group(0) @binding(4) var<storage, read> texels: array<u32>;
+// Per triangle corner k: the triangle across the edge opposite that corner (0xffffffff: none).
+@group(0) @binding(5) var<storage, read> adjacency: array<u32>;
+
+const NO_NEIGHBOUR: u32 = 0xffffffffu;
+const MAX_WALK: u32 = 64u;
+
+struct Params {
+    width: u32,
+    height: u32,
+    face_size: u32,
+    face_count: u32,
+    samples: u32,
+    near: f32,
+    _pad0: u32,
+    _pad1: u32,
+    sun_direction: vec4<f32>,   // camera frame, towards the sun
+    sun_color: vec4<f32>,
+    ambient: vec4<f32>,
+    sky_color: vec4<f32>,
+    jitter: array<vec4<f32>, 16>,
+    srgb_to_linear: array<vec4<f32>, 64>,
+}
+@group(1) @binding(0) var<uniform> params: Params;
+@group(1) @binding(1) var<storage, read> rays: array<vec4<f32>>;
+@group(1) @binding(2) var visibility: texture_2d_array<u32>;
+// Per pixel: distance (f32 bits), label (class | instance << 8 | valid << 24), colour (RGBA8).
+@group(1) @binding(3) var<storage, read_write> output: array<u32>;
+
+struct Hit {
+    t: f32,
+    instance: u32,   // index + 1; 0 = nothing
+    triangle: u32,
+    b1: f32,
+    b2: f32,
+}
+
+fn no_hit() -> Hit {
+    return Hit(3.4e38, 0u, 0u, 0.0, 0.0);
+}
+
+fn corner(inst: Instance, triangle: u32, k: u32) -> vec3<f32> {
+    let index = indices[inst.first_index + 3u * triangle + k];
+    return (inst.model * vec4(vertex_position(vertices[inst.base_vertex + index]), 1.0)).xyz;
+}
+
+// Where the ray meets the triangle's plane: Möller–Trumbore with the ray starting at the camera
+// centre (the origin of every position here), barycentrics kept even outside the triangle.
+// `t` is infinite when the ray is parallel to the plane.
+fn plane_hit(id: vec2<u32>, d: vec3<f32>) -> Hit {
+    let inst = instances[id.x - 1u];
+    let v0 = corner(inst, id.y, 0u);
+    let e1 = corner(inst, id.y, 1u) - v0;
+    let e2 = corner(inst, id.y, 2u) - v0;
+    let p = cross(d, e2);
+    let det = dot(e1, p);
+    if (abs(det) < 1e-30) {
+        return no_hit();
+    }
+    let inv = 1.0 / det;
+    let s = -v0;
+    let q = cross(s, e1);
+    return Hit(dot(e2, q) * inv, id.x, id.y, dot(s, p) * inv, dot(d, q) * inv);
+}
+
+// A hair of tolerance so that rays along shared edges hit one of the two triangles.
+const EDGE_EPS: f32 = 1e-6;
+
+fn inside(h: Hit) -> bool {
+    return h.b1 >= -EDGE_EPS && h.b2 >= -EDGE_EPS && h.b1 + h.b2 <= 1.0 + EDGE_EPS && h.t > params.near && h.t < 3.0e38;
+}
+
+fn intersect(id: vec2<u32>, d: vec3<f32>) -> Hit {
+    if (id.x == 0u) {
+        return no_hit();
+    }
+    let h = plane_hit(id, d);
+    if (inside(h)) {
+        return h;
+    }
+    return no_hit();
+}
+
+// From a triangle the ray misses, step across the edge on the far side of the ray's crossing
+// of its plane until a triangle contains the crossing: exact where the cube's texels are coarser
+// than the triangles (the ground near the horizon, slivers at a pole).
+fn walk(start: vec2<u32>, d: vec3<f32>) -> Hit {
+    var id = start;
+    for (var step = 0u; step < MAX_WALK; step++) {
+        let h = plane_hit(id, d);
+        if (!(h.t > params.near && h.t < 3.0e38)) {
+            return no_hit();
+        }
+        if (inside(h)) {
+            return h;
+        }
+        let b0 = 1.0 - h.b1 - h.b2;
+        var k = 0u;
+        if (h.b1 < b0 && h.b1 <= h.b2) {
+            k = 1u;
+        } else if (h.b2 < b0 && h.b2 < h.b1) {
+            k = 2u;
+        }
+        let next = adjacency[instances[id.x - 1u].first_index + 3u * id.y + k];
+        if (next == NO_NEIGHBOUR) {
+            return no_hit();
+        }
+        id = vec2(id.x, next);
+    }
+    return no_hit();
+}
+
+fn face_of(d: vec3<f32>) -> u32 {
+    let a = abs(d);
+    if (a.z >= a.x && a.z >= a.y) {
+        return select(5u, 0u, d.z > 0.0);
+    }
+    if (a.x >= a.y) {
+        return select(2u, 1u, d.x > 0.0);
+    }
+    return select(4u, 3u, d.y > 0.0);
+}
+
+// The distinct (instance, triangle) ids that the 3×3 visibility texels around a direction show.
+struct Candidates {
+    ids: array<vec2<u32>, 9>,
+    count: u32,
+}
+
+fn gather(d: vec3<f32>) -> Candidates {
+    var c: Candidates;
+    c.count = 0u;
+    let f = face_of(d);
+    if (f >= params.face_count) {
+        return c;
+    }
+    let z = dot(FACE_FORWARD[f], d);
+    let n = f32(params.face_size);
+    let s = (dot(FACE_RIGHT[f], d) / z + 1.0) * 0.5 * n;
+    let t = (dot(FACE_DOWN[f], d) / z + 1.0) * 0.5 * n;
+    let last = i32(params.face_size) - 1;
+    let cx = clamp(i32(floor(s)), 0, last);
+    let cy = clamp(i32(floor(t)), 0, last);
+    for (var y = max(cy - 1, 0); y <= min(cy + 1, last); y++) {
+        for (var x = max(cx - 1, 0); x <= min(cx + 1, last); x++) {
+            let id = textureLoad(visibility, vec2(x, y), i32(f), 0).xy;
+            if (id.x == 0u) {
+                continue;
+            }
+            var repeated = false;
+            for (var k = 0u; k < c.count; k++) {
+                repeated = repeated || all(c.ids[k] == id);
+            }
+            if (!repeated) {
+                c.ids[c.count] = id;
+                c.count++;
+            }
+        }
+    }
+    return c;
+}
+
+// The nearest exact hit among the candidates; where the ray falls between them, the nearest
+// surface a mesh walk from each reaches.
+fn nearest(c: Candidates, d: vec3<f32>) -> Hit {
+    var best = no_hit();
+    for (var k = 0u; k < c.count; k++) {
+        let h = intersect(c.ids[k], d);
+        if (h.t < best.t) {
+            best = h;
+        }
+    }
+    if (best.instance == 0u) {
+        for (var k = 0u; k < c.count; k++) {
+            let h = walk(c.ids[k], d);
+            if (h.t < best.t) {
+                best = h;
+            }
+        }
+    }
+    return best;
+}
+
+// An 8-bit sRGB value in linear light, from the table in the parameters (no pow per texel).
+fn decode(c: u32) -> f32 {
+    return params.srgb_to_linear[c >> 2u][c & 3u];
+}
+
+fn linear_to_srgb(c: f32) -> f32 {
+    let x = clamp(c, 0.0, 1.0);
+    if (x <= 0.0031308) {
+        return x * 12.92;
+    }
+    return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
+}
+
+fn texel(m: Material, x: i32, y: i32) -> vec4<f32> {
+    let w = i32(m.width);
+    let h = i32(m.height);
+    let xi = ((x % w) + w) % w;
+    let yi = ((y % h) + h) % h;
+    let p = texels[m.texel_offset + u32(yi * w + xi)];
+    return vec4(decode(p & 0xffu), decode((p >> 8u) & 0xffu), decode((p >> 16u) & 0xffu), f32(p >> 24u) / 255.0);
+}
+
+// Bilinear, with repeat wrap, in linear colour; texel centres at ((i + 0.5)/W, (j + 0.5)/H).
+fn sample_texture(m: Material, uv: vec2<f32>) -> vec4<f32> {
+    let x = uv.x * f32(m.width) - 0.5;
+    let y = uv.y * f32(m.height) - 0.5;
+    let x0 = floor(x);
+    let y0 = floor(y);
+    let fx = x - x0;
+    let fy = y - y0;
+    let i = i32(x0);
+    let j = i32(y0);
+    let top = mix(texel(m, i, j), texel(m, i + 1, j), fx);
+    let bottom = mix(texel(m, i, j + 1), texel(m, i + 1, j + 1), fx);
+    return mix(top, bottom, fy);
+}
+
+// Linear radiance seen along d: base colour × texture × (ambient + sun·N·L), or the sky.
+fn shade(d: vec3<f32>, hit: Hit) -> vec3<f32> {
+    if (hit.instance == 0u) {
+        return params.sky_color.xyz;
+    }
+    let inst = instances[hit.instance - 1u];
+    let b0 = 1.0 - hit.b1 - hit.b2;
+    var uv = vec2(0.0);
+    var normal = vec3(0.0);
+    for (var k = 0u; k < 3u; k++) {
+        let index = indices[inst.first_index + 3u * hit.triangle + k];
+        let v = vertices[inst.base_vertex + index];
+        let w = select(select(hit.b2, hit.b1, k == 1u), b0, k == 0u);
+        uv += w * vec2(v.u, v.v);
+        normal += w * vec3(v.nx, v.ny, v.nz);
+    }
+    var n = normalize((inst.model * vec4(normal, 0.0)).xyz);
+    if (dot(n, d) > 0.0) {
+        n = -n;
+    }
+    let m = materials[inst.material];
+    let albedo = m.base_color * sample_texture(m, uv);
+    let light = params.ambient.xyz + params.sun_color.xyz * max(dot(n, params.sun_direction.xyz), 0.0);
+    return albedo.xyz * light;
+}
+
+fn ray_at(u: u32, v: u32) -> vec4<f32> {
+    return rays[v * params.width + u];
+}
+
+// The ray through a sub-pixel position, interpolated between the four surrounding pixel-centre
+// rays (colour anti-aliasing only; ground truth always uses the exact centre ray).
+fn jittered_ray(u: u32, v: u32, offset: vec2<f32>, centre: vec3<f32>) -> vec3<f32> {
+    let x = clamp(f32(u) + offset.x, 0.0, f32(params.width - 1u));
+    let y = clamp(f32(v) + offset.y, 0.0, f32(params.height - 1u));
+    let x0 = u32(floor(x));
+    let y0 = u32(floor(y));
+    let x1 = min(x0 + 1u, params.width - 1u);
+    let y1 = min(y0 + 1u, params.height - 1u);
+    let r00 = ray_at(x0, y0);
+    let r10 = ray_at(x1, y0);
+    let r01 = ray_at(x0, y1);
+    let r11 = ray_at(x1, y1);
+    if (r00.w * r10.w * r01.w * r11.w == 0.0) {
+        return centre;
+    }
+    let fx = x - floor(x);
+    let fy = y - floor(y);
+    return normalize(mix(mix(r00.xyz, r10.xyz, fx), mix(r01.xyz, r11.xyz, fx), fy));
+}
+
+@compute @workgroup_size(8, 8)
+fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= params.width || gid.y >= params.height) {
+        return;
+    }
+    let pixel = gid.y * params.width + gid.x;
+    let ray = rays[pixel];
+    var distance = 0.0;
+    var label = 0u;
+    var color = vec3(0.0);
+    if (ray.w > 0.0) {
+        let d = ray.xyz;
+        // The jittered colour rays stay within the pixel, so they share the centre's candidates.
+        let candidates = gather(d);
+        let hit = nearest(candidates, d);
+        if (hit.instance != 0u) {
+            distance = hit.t;
+            label = instances[hit.instance - 1u].label | (1u << 24u);
+        }
+        if (params.samples <= 1u) {
+            color = shade(d, hit);
+        } else {
+            for (var k = 0u; k < params.samples; k++) {
+                let dj = jittered_ray(gid.x, gid.y, params.jitter[k].xy, d);
+                var hj = nearest(candidates, dj);
+                if (hj.instance == 0u && candidates.count > 0u) {
+                    hj = nearest(gather(dj), dj);
+                }
+                color += shade(dj, hj);
+            }
+            color /= f32(params.samples);
+        }
+    }
+    let srgb = vec4(linear_to_srgb(color.x), linear_to_srgb(color.y), linear_to_srgb(color.z), 1.0);
+    output[3u * pixel] = bitcast<u32>(distance);
+    output[3u * pixel + 1u] = label;
+    output[3u * pixel + 2u] = pack4x8unorm(srgb);
+}

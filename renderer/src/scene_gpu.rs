@@ -1,0 +1,259 @@
+//! A scene's static data on the GPU: every mesh's vertices and indices, materials and textures,
+//! uploaded once. Per view only the instance table (one small record per instance) is written.
+
+use std::collections::HashMap;
+
+use bytemuck::{Pod, Zeroable};
+use glam::Mat4;
+use svdist_camera::Pose;
+use svdist_scenes::Scene;
+use wgpu::util::DeviceExt;
+
+use crate::error::RenderError;
+use crate::gpu::Gpu;
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub(crate) struct GpuVertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub uv: [f32; 2],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub(crate) struct GpuInstance {
+    pub model: [[f32; 4]; 4],
+    pub base_vertex: u32,
+    pub first_index: u32,
+    pub triangle_count: u32,
+    pub material: u32,
+    pub label: u32,
+    pub _pad: [u32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub(crate) struct GpuMaterial {
+    pub base_color: [f32; 4],
+    pub texel_offset: u32,
+    pub width: u32,
+    pub height: u32,
+    pub _pad: u32,
+}
+
+/// Where each mesh's data starts in the shared buffers.
+#[derive(Clone, Copy)]
+struct MeshRange {
+    base_vertex: u32,
+    first_index: u32,
+    triangle_count: u32,
+}
+
+pub struct GpuScene {
+    pub(crate) vertices: wgpu::Buffer,
+    pub(crate) indices: wgpu::Buffer,
+    pub(crate) adjacency: wgpu::Buffer,
+    pub(crate) materials: wgpu::Buffer,
+    pub(crate) texels: wgpu::Buffer,
+    pub(crate) instances: wgpu::Buffer,
+    meshes: Vec<MeshRange>,
+    instance_count: usize,
+    triangle_count: usize,
+}
+
+fn storage(gpu: &Gpu, label: &str, bytes: &[u8]) -> wgpu::Buffer {
+    // Empty bindings are not allowed; a scene with no textures still binds four bytes.
+    let bytes = if bytes.is_empty() { &[0u8; 4][..] } else { bytes };
+    gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: bytes,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
+impl GpuScene {
+    pub fn new(gpu: &Gpu, scene: &Scene) -> Result<GpuScene, RenderError> {
+        scene.validate().map_err(|e| RenderError::Scene(e.to_string()))?;
+        let mut vertices = Vec::new();
+        let mut indices = Vec::new();
+        let mut adjacency = Vec::new();
+        let mut meshes = Vec::with_capacity(scene.meshes.len());
+        for mesh in &scene.meshes {
+            meshes.push(MeshRange {
+                base_vertex: vertices.len() as u32,
+                first_index: indices.len() as u32,
+                triangle_count: (mesh.indices.len() / 3) as u32,
+            });
+            for i in 0..mesh.positions.len() {
+                vertices.push(GpuVertex {
+                    position: mesh.positions[i],
+                    normal: mesh.normals.get(i).copied().unwrap_or([0.0, 0.0, 1.0]),
+                    uv: mesh.uvs.get(i).copied().unwrap_or([0.0, 0.0]),
+                });
+            }
+            indices.extend_from_slice(&mesh.indices);
+            adjacency.extend(triangle_neighbours(&mesh.positions, &mesh.indices));
+        }
+        let mut texel_offsets = Vec::with_capacity(scene.textures.len());
+        let mut texels: Vec<u8> = Vec::new();
+        for tex in &scene.textures {
+            texel_offsets.push((texels.len() / 4) as u32);
+            texels.extend_from_slice(&tex.rgba8);
+        }
+        let materials: Vec<GpuMaterial> = scene
+            .materials
+            .iter()
+            .map(|m| {
+                let tex = &scene.textures[m.texture];
+                GpuMaterial {
+                    base_color: m.base_color,
+                    texel_offset: texel_offsets[m.texture],
+                    width: tex.width,
+                    height: tex.height,
+                    _pad: 0,
+                }
+            })
+            .collect();
+        let limit = gpu.device.limits().max_storage_buffer_binding_size as usize;
+        for (what, len) in [
+            ("vertex data", vertices.len() * size_of::<GpuVertex>()),
+            ("index data", indices.len() * 4),
+            ("texture data", texels.len()),
+        ] {
+            if len > limit {
+                return Err(RenderError::Scene(format!(
+                    "{what} is {len} bytes, more than this adapter's largest storage buffer ({limit} bytes)"
+                )));
+            }
+        }
+        let instance_count = scene.instances.len();
+        let instances = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("instances"),
+            size: (instance_count.max(1) * size_of::<GpuInstance>()) as u64,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Ok(GpuScene {
+            vertices: storage(gpu, "vertices", bytemuck::cast_slice(&vertices)),
+            indices: storage(gpu, "indices", bytemuck::cast_slice(&indices)),
+            adjacency: storage(gpu, "adjacency", bytemuck::cast_slice(&adjacency)),
+            materials: storage(gpu, "materials", bytemuck::cast_slice(&materials)),
+            texels: storage(gpu, "texels", &texels),
+            instances,
+            meshes,
+            instance_count,
+            triangle_count: scene.triangle_count(),
+        })
+    }
+
+    pub fn instance_count(&self) -> usize {
+        self.instance_count
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.triangle_count
+    }
+
+    pub(crate) fn triangles_of(&self, scene: &Scene, instance: usize) -> u32 {
+        self.meshes[scene.instances[instance].mesh].triangle_count
+    }
+
+    /// The instance table for a camera at `camera_to_world`, at time t: every transform relative
+    /// to the camera, composed in f64 so that f32 on the GPU only ever holds small numbers.
+    pub(crate) fn write_instances(&self, gpu: &Gpu, scene: &Scene, t: f64, camera_to_world: &Pose) {
+        let world_to_camera = camera_to_world.inverse();
+        let records: Vec<GpuInstance> = scene
+            .instances
+            .iter()
+            .enumerate()
+            .map(|(i, inst)| {
+                let range = self.meshes[inst.mesh];
+                let model = (world_to_camera * scene.instance_pose(i, t)).to_mat4();
+                GpuInstance {
+                    model: Mat4::from_cols_array(&model.to_cols_array().map(|x| x as f32)).to_cols_array_2d(),
+                    base_vertex: range.base_vertex,
+                    first_index: range.first_index,
+                    triangle_count: range.triangle_count,
+                    material: inst.material as u32,
+                    label: inst.class.id() as u32 | (inst.id as u32) << 8,
+                    _pad: [0; 3],
+                }
+            })
+            .collect();
+        if !records.is_empty() {
+            gpu.queue
+                .write_buffer(&self.instances, 0, bytemuck::cast_slice(&records));
+        }
+    }
+}
+
+/// No neighbour across this edge.
+pub(crate) const NO_NEIGHBOUR: u32 = u32::MAX;
+
+/// For every triangle, the triangle across each edge (edge k is the one opposite corner k), or
+/// [`NO_NEIGHBOUR`]. Corners are matched by position (welded to a millionth of the mesh's size),
+/// not by index, so that seams where vertices are duplicated for UVs or normals still connect, as
+/// do the copies of a UV sphere's pole that sin(π) ≠ 0 leaves apart. The resolve walks this graph
+/// when a ray falls between the triangles the visibility buffer shows (grazing ground, slivers at
+/// a pole).
+pub(crate) fn triangle_neighbours(positions: &[[f32; 3]], indices: &[u32]) -> Vec<u32> {
+    let extent = positions
+        .iter()
+        .flatten()
+        .fold(0.0f32, |m, &x| m.max(x.abs()))
+        .max(f32::MIN_POSITIVE);
+    let weld = extent * 1e-6;
+    let key = |i: u32| positions[i as usize].map(|x| (x / weld).round() as i64);
+    // Welded corner pair → the (triangle, opposite corner) on each side.
+    type Corner = [i64; 3];
+    let mut edges: HashMap<(Corner, Corner), Vec<(u32, u32)>> = HashMap::new();
+    for (t, tri) in indices.chunks_exact(3).enumerate() {
+        // A triangle with two corners in one place (a UV sphere's pole row) has no area and
+        // would make its real neighbours' edges look shared by three.
+        let corners = [key(tri[0]), key(tri[1]), key(tri[2])];
+        if corners[0] == corners[1] || corners[1] == corners[2] || corners[2] == corners[0] {
+            continue;
+        }
+        for k in 0..3 {
+            let (a, b) = (key(tri[(k + 1) % 3]), key(tri[(k + 2) % 3]));
+            if a != b {
+                edges
+                    .entry(if a < b { (a, b) } else { (b, a) })
+                    .or_default()
+                    .push((t as u32, k as u32));
+            }
+        }
+    }
+    let mut out = vec![NO_NEIGHBOUR; indices.len() / 3 * 3];
+    for sides in edges.values() {
+        // Only manifold edges connect; a fin shared by three triangles is a boundary for the walk.
+        if let [(t0, k0), (t1, k1)] = sides[..] {
+            out[(3 * t0 + k0) as usize] = t1;
+            out[(3 * t1 + k1) as usize] = t0;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neighbours_connect_across_shared_and_duplicated_corners() {
+        // Two triangles of a unit square sharing the diagonal, the second with its own copies of
+        // the diagonal's corners (as a UV seam would have).
+        let p = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+        ];
+        let n = triangle_neighbours(&p, &[0, 1, 2, 4, 5, 3]);
+        // Triangle 0's edge opposite corner 1 is the diagonal (2, 0); triangle 1's is opposite corner 2.
+        assert_eq!(n, vec![NO_NEIGHBOUR, 1, NO_NEIGHBOUR, NO_NEIGHBOUR, NO_NEIGHBOUR, 0]);
+    }
+}

@@ -1,0 +1,36 @@
+// Declarations shared by the visibility and resolve shaders (prepended to both by the Rust side).
+
+// One vertex: position, normal, uv, in the instance's local frame.
+struct Vertex {
+    px: f32, py: f32, pz: f32,
+    nx: f32, ny: f32, nz: f32,
+    u: f32, v: f32,
+}
+
+// One instance, with its transform relative to the camera being rendered (so that every
+// position the shaders see is small and f32 stays exact enough for 1e-5 relative distance).
+struct Instance {
+    model: mat4x4<f32>,     // local → camera frame; rigid, so it also turns normals
+    base_vertex: u32,
+    first_index: u32,
+    triangle_count: u32,
+    material: u32,
+    label: u32,             // class | instance id << 8
+    _pad0: u32, _pad1: u32, _pad2: u32,
+}
+
+// Cube faces around the camera centre, as rows (right, down, forward) in the camera frame.
+// Order: +Z, +X, −X, +Y, −Y, −Z, so that a lens with θ_max < 125.26° needs only the first five.
+const FACE_RIGHT = array<vec3<f32>, 6>(
+    vec3(1.0, 0.0, 0.0), vec3(0.0, 0.0, -1.0), vec3(0.0, 0.0, 1.0),
+    vec3(1.0, 0.0, 0.0), vec3(1.0, 0.0, 0.0), vec3(-1.0, 0.0, 0.0));
+const FACE_DOWN = array<vec3<f32>, 6>(
+    vec3(0.0, 1.0, 0.0), vec3(0.0, 1.0, 0.0), vec3(0.0, 1.0, 0.0),
+    vec3(0.0, 0.0, -1.0), vec3(0.0, 0.0, 1.0), vec3(0.0, 1.0, 0.0));
+const FACE_FORWARD = array<vec3<f32>, 6>(
+    vec3(0.0, 0.0, 1.0), vec3(1.0, 0.0, 0.0), vec3(-1.0, 0.0, 0.0),
+    vec3(0.0, 1.0, 0.0), vec3(0.0, -1.0, 0.0), vec3(0.0, 0.0, -1.0));
+
+fn vertex_position(v: Vertex) -> vec3<f32> {
+    return vec3(v.px, v.py, v.pz);
+}
