@@ -20,6 +20,7 @@ use crate::settings::RenderSettings;
 const SHARED_WGSL: &str = include_str!("shared.wgsl");
 const VISIBILITY_WGSL: &str = include_str!("visibility.wgsl");
 const RESOLVE_WGSL: &str = include_str!("resolve.wgsl");
+const TRANSFORM_WGSL: &str = include_str!("transform.wgsl");
 
 const FACE_UNIFORM_STRIDE: u64 = 256;
 const WORKGROUP: u32 = 8;
@@ -83,6 +84,8 @@ pub struct Renderer {
     settings: RenderSettings,
     scene_layout: wgpu::BindGroupLayout,
     resolve_layout: wgpu::BindGroupLayout,
+    transform_layout: wgpu::BindGroupLayout,
+    transform_pipeline: wgpu::ComputePipeline,
     visibility_pipeline: wgpu::RenderPipeline,
     resolve_pipeline: wgpu::ComputePipeline,
     face_bind_group: wgpu::BindGroup,
@@ -160,6 +163,16 @@ impl Renderer {
                 storage_entry(3, compute, true),
                 storage_entry(4, compute, true),
                 storage_entry(5, compute, true),
+                storage_entry(6, both, true),
+            ],
+        });
+        let transform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("transform"),
+            entries: &[
+                storage_entry(0, compute, true),
+                storage_entry(1, compute, true),
+                storage_entry(2, compute, true),
+                storage_entry(3, compute, false),
             ],
         });
         let face_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -210,6 +223,20 @@ impl Renderer {
         };
         let visibility_module = module("visibility", VISIBILITY_WGSL);
         let resolve_module = module("resolve", RESOLVE_WGSL);
+        let transform_module = module("transform", TRANSFORM_WGSL);
+        let transform_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("transform"),
+            bind_group_layouts: &[Some(&transform_layout)],
+            immediate_size: 0,
+        });
+        let transform_pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("transform"),
+            layout: Some(&transform_pipeline_layout),
+            module: &transform_module,
+            entry_point: Some("cs_main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
         let visibility_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("visibility"),
             bind_group_layouts: &[Some(&scene_layout), Some(&face_layout)],
@@ -300,6 +327,8 @@ impl Renderer {
             settings,
             scene_layout,
             resolve_layout,
+            transform_layout,
+            transform_pipeline,
             visibility_pipeline,
             resolve_pipeline,
             face_bind_group,
@@ -403,10 +432,43 @@ impl Renderer {
                     binding: 5,
                     resource: gpu_scene.adjacency.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: gpu_scene.camera_positions.as_entire_binding(),
+                },
             ],
         });
         let targets = self.targets.as_ref().expect("ensured above");
         let mut encoder = device.create_command_encoder(&Default::default());
+        if gpu_scene.camera_vertex_count > 0 {
+            let transform_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("transform"),
+                layout: &self.transform_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: gpu_scene.vertices.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: gpu_scene.instances.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: gpu_scene.owners.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: gpu_scene.camera_positions.as_entire_binding(),
+                    },
+                ],
+            });
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.transform_pipeline);
+            pass.set_bind_group(0, &transform_group, &[]);
+            let groups = gpu_scene.camera_vertex_count.div_ceil(64);
+            pass.dispatch_workgroups(groups.min(65535), groups.div_ceil(65535), 1);
+        }
         for f in 0..face_count {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("visibility"),

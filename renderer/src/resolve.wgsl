@@ -19,6 +19,10 @@ struct Material {
 // Per triangle corner k: the triangle across the edge opposite that corner (0xffffffff: none).
 @group(0) @binding(5) var<storage, read> adjacency: array<u32>;
 
+// Every instance's vertices in this view's camera frame (transform.wgsl), so that an intersection
+// reads three positions and multiplies no matrices.
+@group(0) @binding(6) var<storage, read> camera_positions: array<vec4<f32>>;
+
 const NO_NEIGHBOUR: u32 = 0xffffffffu;
 const MAX_WALK: u32 = 64u;
 
@@ -56,19 +60,19 @@ fn no_hit() -> Hit {
     return Hit(3.4e38, 0u, 0u, 0.0, 0.0);
 }
 
-fn corner(inst: Instance, triangle: u32, k: u32) -> vec3<f32> {
-    let index = indices[inst.first_index + 3u * triangle + k];
-    return (inst.model * vec4(vertex_position(vertices[inst.base_vertex + index]), 1.0)).xyz;
+fn corner(first_index: u32, camera_base: u32, triangle: u32, k: u32) -> vec3<f32> {
+    return camera_positions[camera_base + indices[first_index + 3u * triangle + k]].xyz;
 }
 
 // Where the ray meets the triangle's plane: Möller–Trumbore with the ray starting at the camera
 // centre (the origin of every position here), barycentrics kept even outside the triangle.
 // `t` is infinite when the ray is parallel to the plane.
 fn plane_hit(id: vec2<u32>, d: vec3<f32>) -> Hit {
-    let inst = instances[id.x - 1u];
-    let v0 = corner(inst, id.y, 0u);
-    let e1 = corner(inst, id.y, 1u) - v0;
-    let e2 = corner(inst, id.y, 2u) - v0;
+    let first = instances[id.x - 1u].first_index;
+    let base = instances[id.x - 1u].camera_base;
+    let v0 = corner(first, base, id.y, 0u);
+    let e1 = corner(first, base, id.y, 1u) - v0;
+    let e2 = corner(first, base, id.y, 2u) - v0;
     let p = cross(d, e2);
     let det = dot(e1, p);
     if (abs(det) < 1e-30) {

@@ -29,7 +29,8 @@ pub(crate) struct GpuInstance {
     pub triangle_count: u32,
     pub material: u32,
     pub label: u32,
-    pub _pad: [u32; 3],
+    pub camera_base: u32,
+    pub _pad: [u32; 2],
 }
 
 #[repr(C)]
@@ -45,6 +46,7 @@ pub(crate) struct GpuMaterial {
 /// Where each mesh's data starts in the shared buffers.
 #[derive(Clone, Copy)]
 struct MeshRange {
+    vertex_count: u32,
     base_vertex: u32,
     first_index: u32,
     triangle_count: u32,
@@ -57,6 +59,12 @@ pub struct GpuScene {
     pub(crate) materials: wgpu::Buffer,
     pub(crate) texels: wgpu::Buffer,
     pub(crate) instances: wgpu::Buffer,
+    /// Which instance each per-view camera-space vertex belongs to (static).
+    pub(crate) owners: wgpu::Buffer,
+    /// Every instance's vertices in the frame of the view being rendered (rewritten per view).
+    pub(crate) camera_positions: wgpu::Buffer,
+    pub(crate) camera_vertex_count: u32,
+    camera_bases: Vec<u32>,
     meshes: Vec<MeshRange>,
     instance_count: usize,
     triangle_count: usize,
@@ -81,6 +89,7 @@ impl GpuScene {
         let mut meshes = Vec::with_capacity(scene.meshes.len());
         for mesh in &scene.meshes {
             meshes.push(MeshRange {
+                vertex_count: mesh.positions.len() as u32,
                 base_vertex: vertices.len() as u32,
                 first_index: indices.len() as u32,
                 triangle_count: (mesh.indices.len() / 3) as u32,
@@ -120,6 +129,10 @@ impl GpuScene {
             ("vertex data", vertices.len() * size_of::<GpuVertex>()),
             ("index data", indices.len() * 4),
             ("texture data", texels.len()),
+            (
+                "per-view vertex data",
+                camera_vertex_count_estimate(scene, &meshes) * 16,
+            ),
         ] {
             if len > limit {
                 return Err(RenderError::Scene(format!(
@@ -128,6 +141,19 @@ impl GpuScene {
             }
         }
         let instance_count = scene.instances.len();
+        let mut camera_bases = Vec::with_capacity(instance_count);
+        let mut owners: Vec<u32> = Vec::new();
+        for (i, inst) in scene.instances.iter().enumerate() {
+            camera_bases.push(owners.len() as u32);
+            owners.extend(std::iter::repeat_n(i as u32, meshes[inst.mesh].vertex_count as usize));
+        }
+        let camera_vertex_count = owners.len() as u32;
+        let camera_positions = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("camera positions"),
+            size: (owners.len().max(1) * 16) as u64,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
         let instances = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("instances"),
             size: (instance_count.max(1) * size_of::<GpuInstance>()) as u64,
@@ -141,6 +167,10 @@ impl GpuScene {
             materials: storage(gpu, "materials", bytemuck::cast_slice(&materials)),
             texels: storage(gpu, "texels", &texels),
             instances,
+            owners: storage(gpu, "owners", bytemuck::cast_slice(&owners)),
+            camera_positions,
+            camera_vertex_count,
+            camera_bases,
             meshes,
             instance_count,
             triangle_count: scene.triangle_count(),
@@ -177,7 +207,8 @@ impl GpuScene {
                     triangle_count: range.triangle_count,
                     material: inst.material as u32,
                     label: inst.class.id() as u32 | (inst.id as u32) << 8,
-                    _pad: [0; 3],
+                    camera_base: self.camera_bases[i],
+                    _pad: [0; 2],
                 }
             })
             .collect();
@@ -186,6 +217,14 @@ impl GpuScene {
                 .write_buffer(&self.instances, 0, bytemuck::cast_slice(&records));
         }
     }
+}
+
+fn camera_vertex_count_estimate(scene: &Scene, meshes: &[MeshRange]) -> usize {
+    scene
+        .instances
+        .iter()
+        .map(|i| meshes[i.mesh].vertex_count as usize)
+        .sum()
 }
 
 /// No neighbour across this edge.

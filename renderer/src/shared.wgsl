@@ -16,7 +16,8 @@ struct Instance {
     triangle_count: u32,
     material: u32,
     label: u32,             // class | instance id << 8
-    _pad0: u32, _pad1: u32, _pad2: u32,
+    camera_base: u32,       // this instance's first vertex in the per-view camera-space positions
+    _pad0: u32, _pad1: u32,
 }
 
 // Cube faces around the camera centre, as rows (right, down, forward) in the camera frame.

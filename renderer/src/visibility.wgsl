@@ -5,6 +5,7 @@
 @group(0) @binding(0) var<storage, read> vertices: array<Vertex>;
 @group(0) @binding(1) var<storage, read> indices: array<u32>;
 @group(0) @binding(2) var<storage, read> instances: array<Instance>;
+@group(0) @binding(6) var<storage, read> camera_positions: array<vec4<f32>>;
 
 struct Face {
     index: u32,
@@ -21,9 +22,8 @@ struct VertexOut {
 
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VertexOut {
-    let inst = instances[ii];
-    let index = indices[inst.first_index + vi];
-    let p = (inst.model * vec4(vertex_position(vertices[inst.base_vertex + index]), 1.0)).xyz;
+    let index = indices[instances[ii].first_index + vi];
+    let p = camera_positions[instances[ii].camera_base + index].xyz;
     let f = vec3(dot(FACE_RIGHT[face.index], p), dot(FACE_DOWN[face.index], p), dot(FACE_FORWARD[face.index], p));
     var out: VertexOut;
     // A 90° frustum with reversed, infinite depth: depth = near / z, 1 at the near plane, → 0 far away.
