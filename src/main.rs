@@ -22,6 +22,19 @@ enum Command {
     Calib(cli::calib::CalibArgs),
     /// Write a generated scene at one instant as a .glb (classes and instance ids in node extras).
     ExportScene(cli::export_scene::ExportSceneArgs),
+    /// Render a WoodScape-compatible dataset: images, distance, semantics, calibration, splits.
+    Generate(cli::generate::GenerateArgs),
+    /// Validate a dataset and summarise it; `--preview` writes a contact sheet of one frame.
+    Inspect(cli::inspect::InspectArgs),
+    /// Train the distance network (with C_t, or without as the baseline) on a dataset's train split.
+    Train(cli::train::TrainArgs),
+    /// Evaluate a run on a split: the seven metrics per camera, as a table and JSON.
+    Eval(cli::train::EvalArgs),
+    /// Predict distance for one image and its calibration: an EXR and a colour-mapped PNG.
+    Predict(cli::train::PredictArgs),
+    /// The experiments svdist exists for.
+    #[command(subcommand)]
+    Experiment(cli::train::ExperimentCommand),
 }
 
 fn main() -> std::process::ExitCode {
@@ -29,6 +42,12 @@ fn main() -> std::process::ExitCode {
     let result = match &cli.command {
         Command::Calib(args) => cli::calib::run(args),
         Command::ExportScene(args) => cli::export_scene::run(args),
+        Command::Generate(args) => cli::generate::run(args),
+        Command::Inspect(args) => cli::inspect::run(args),
+        Command::Train(args) => cli::train::run_train(args),
+        Command::Eval(args) => cli::train::run_eval(args),
+        Command::Predict(args) => cli::train::run_predict(args),
+        Command::Experiment(command) => cli::train::run_experiment(command),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

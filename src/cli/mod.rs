@@ -2,3 +2,6 @@
 
 pub mod calib;
 pub mod export_scene;
+pub mod generate;
+pub mod inspect;
+pub mod train;

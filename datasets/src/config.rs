@@ -1,0 +1,706 @@
+//! The generate config: what dataset to make. TOML with unknown keys refused. Layers, each
+//! overriding the one before: the embedded `configs/default.toml` (every key, with its default),
+//! a preset (`configs/tiny.toml`), the user's file, then flags. Every error names the layer that
+//! set the offending key (a file, a preset, a flag) and the key.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use svdist_camera::{Mounts, RadialPoly, Spread, sample_lens_sets};
+use svdist_renderer::RenderSettings;
+use svdist_scenes::{SceneConfig, SceneKind};
+
+use crate::error::{DatasetError, Result};
+
+pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
+pub const TINY_TOML: &str = include_str!("../configs/tiny.toml");
+
+/// WoodScape's image size, at which lenses are drawn before they are scaled to `resolution`.
+pub const LENS_SIZE: (u32, u32) = (1280, 966);
+
+/// A named starting point for a config.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Preset {
+    /// `configs/default.toml`: both scene generators, twelve lens sets, 1280×966.
+    #[default]
+    Default,
+    /// `configs/tiny.toml` over the default: seconds, for tests.
+    Tiny,
+}
+
+impl Preset {
+    pub const ALL: [Preset; 2] = [Preset::Default, Preset::Tiny];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Preset::Default => "default",
+            Preset::Tiny => "tiny",
+        }
+    }
+}
+
+impl std::str::FromStr for Preset {
+    type Err = DatasetError;
+    fn from_str(s: &str) -> Result<Preset> {
+        Preset::ALL.into_iter().find(|p| p.as_str() == s).ok_or_else(|| {
+            DatasetError::config(
+                "--preset",
+                "preset",
+                format!("unknown preset `{s}`; expected default or tiny"),
+            )
+        })
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GenerateConfig {
+    pub seed: u64,
+    pub sequences: usize,
+    pub frames: usize,
+    pub frame_rate: f64,
+    pub start_time: [f64; 2],
+    pub resolution: [u32; 2],
+    pub scenes: Vec<SceneKind>,
+    pub lenses: LensConfig,
+    pub splits: SplitConfig,
+    pub render: RenderConfig,
+    pub mounts: Mounts,
+    pub scene: SceneOverrides,
+    /// Folder of the config file, for relative `scene.*.file` paths; not part of the dataset.
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LensConfig {
+    pub count: usize,
+    pub spread: SpreadSpec,
+}
+
+/// A named spread or explicit numbers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum SpreadSpec {
+    Preset(String),
+    Custom(Spread),
+}
+
+impl SpreadSpec {
+    pub fn resolve(&self) -> Option<Spread> {
+        match self {
+            SpreadSpec::Preset(name) => Spread::preset(name),
+            SpreadSpec::Custom(s) => Some(*s),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplitConfig {
+    pub held_out_per_pose: usize,
+    pub val_fraction: f64,
+    pub test_unseen_fraction: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderConfig {
+    pub color_samples: u32,
+    pub oversampling: f64,
+    pub max_face_size: u32,
+    pub near: f64,
+}
+
+impl RenderConfig {
+    pub fn settings(&self) -> RenderSettings {
+        RenderSettings {
+            oversampling: self.oversampling,
+            max_face_size: self.max_face_size,
+            color_samples: self.color_samples,
+            near: self.near,
+        }
+    }
+}
+
+/// Per scene kind, keys that override the built-in scene config (or `file = "..."` to start
+/// from another file).
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneOverrides {
+    #[serde(rename = "parking-lot", default)]
+    pub parking_lot: toml::Table,
+    #[serde(default)]
+    pub street: toml::Table,
+}
+
+/// Flags that override the config (the CLI's `--seed --sequences --frames --resolution
+/// --spread`). Counts are signed so that a negative value gets a message, not a parse error.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    pub seed: Option<u64>,
+    pub sequences: Option<i64>,
+    pub frames: Option<i64>,
+    /// `WxH`, e.g. `640x483`.
+    pub resolution: Option<String>,
+    /// `woodscape` or `wide`.
+    pub spread: Option<String>,
+}
+
+/// Keys whose tables replace, rather than merge with, the value below them.
+const REPLACED_WHOLE: [&str; 2] = ["orientation", "spread"];
+
+/// The layers of a config and which layer set each key, for error messages.
+struct Layers {
+    table: toml::Table,
+    origins: BTreeMap<String, String>,
+}
+
+impl Layers {
+    fn new() -> Layers {
+        Layers {
+            table: toml::Table::new(),
+            origins: BTreeMap::new(),
+        }
+    }
+
+    fn push_text(&mut self, text: &str, origin: &str) -> Result<()> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| {
+            let at = e.span().map(|s| {
+                let before = &text[..s.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                format!("line {line}: ")
+            });
+            DatasetError::Config {
+                origin: origin.to_owned(),
+                message: format!("{}{}", at.unwrap_or_default(), e.message().trim_end()),
+            }
+        })?;
+        self.push(table, origin);
+        Ok(())
+    }
+
+    fn push(&mut self, table: toml::Table, origin: &str) {
+        merge(&mut self.table, table, "", origin, &mut self.origins);
+    }
+
+    fn set(&mut self, key: &str, value: toml::Value, origin: &str) {
+        let mut t = toml::Table::new();
+        let parts: Vec<&str> = key.split('.').collect();
+        let mut value = value;
+        for p in parts[1..].iter().rev() {
+            let mut inner = toml::Table::new();
+            inner.insert((*p).to_owned(), value);
+            value = toml::Value::Table(inner);
+        }
+        t.insert(parts[0].to_owned(), value);
+        self.push(t, origin);
+    }
+
+    /// The layer that set `key` (or the nearest enclosing table).
+    fn origin(&self, key: &str) -> String {
+        let mut k = key;
+        loop {
+            if let Some(o) = self.origins.get(k) {
+                return o.clone();
+            }
+            match k.rsplit_once('.') {
+                Some((parent, _)) => k = parent,
+                None => return "config".into(),
+            }
+        }
+    }
+
+    fn err(&self, key: &str, problem: impl Into<String>) -> DatasetError {
+        DatasetError::config(self.origin(key), key, problem)
+    }
+}
+
+fn merge(
+    into: &mut toml::Table,
+    from: toml::Table,
+    prefix: &str,
+    origin: &str,
+    origins: &mut BTreeMap<String, String>,
+) {
+    for (k, v) in from {
+        let path = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (into.get_mut(&k), v) {
+            (Some(toml::Value::Table(a)), toml::Value::Table(b)) if !REPLACED_WHOLE.contains(&k.as_str()) => {
+                origins.entry(path.clone()).or_insert_with(|| origin.to_owned());
+                merge(a, b, &path, origin, origins);
+            }
+            (_, v) => {
+                origins.retain(|key, _| !(key == &path || key.starts_with(&format!("{path}."))));
+                origins.insert(path, origin.to_owned());
+                into.insert(k, v);
+            }
+        }
+    }
+}
+
+/// Looks up `a.b.c` in a table.
+fn lookup<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let mut parts = key.split('.');
+    let mut v = table.get(parts.next()?)?;
+    for p in parts {
+        v = v.as_table()?.get(p)?;
+    }
+    Some(v)
+}
+
+impl Default for GenerateConfig {
+    fn default() -> Self {
+        GenerateConfig::load(Preset::Default, None, &Overrides::default())
+            .expect("the embedded default config is valid")
+    }
+}
+
+impl GenerateConfig {
+    pub fn preset(preset: Preset) -> GenerateConfig {
+        GenerateConfig::load(preset, None, &Overrides::default()).expect("the embedded presets are valid")
+    }
+
+    /// The config from a preset, an optional file over it, and flags over both; validated.
+    pub fn load(preset: Preset, file: Option<&Path>, overrides: &Overrides) -> Result<GenerateConfig> {
+        let text = match file {
+            Some(path) => Some(std::fs::read_to_string(path).map_err(|e| DatasetError::read(path, e))?),
+            None => None,
+        };
+        let origin = file.map(|p| p.display().to_string());
+        let mut config = Self::layered(preset, text.as_deref().zip(origin.as_deref()), overrides)?;
+        config.base_dir = file.and_then(|p| p.parent()).map(Path::to_path_buf);
+        Ok(config)
+    }
+
+    /// Like [`GenerateConfig::load`] with the file's text given; `origin` names it in errors.
+    pub fn from_toml_str(preset: Preset, text: &str, origin: &str) -> Result<GenerateConfig> {
+        Self::layered(preset, Some((text, origin)), &Overrides::default())
+    }
+
+    fn layered(preset: Preset, file: Option<(&str, &str)>, overrides: &Overrides) -> Result<GenerateConfig> {
+        let mut layers = Layers::new();
+        layers.push_text(DEFAULT_TOML, "<embedded default.toml>")?;
+        if preset == Preset::Tiny {
+            layers.push_text(TINY_TOML, "preset tiny")?;
+        }
+        if let Some((text, origin)) = file {
+            layers.push_text(text, origin)?;
+        }
+        apply_overrides(&mut layers, overrides)?;
+        check_integers(&layers)?;
+        let config: GenerateConfig = layers.table.clone().try_into().map_err(|e: toml::de::Error| {
+            let origin = file.map_or("config".to_owned(), |(_, o)| o.to_owned());
+            DatasetError::Config {
+                origin,
+                message: e.message().trim_end().to_owned(),
+            }
+        })?;
+        config.check(&layers)?;
+        Ok(config)
+    }
+
+    /// Re-validates a config built in code (the checks `load` makes).
+    pub fn validate(&self) -> Result<()> {
+        let mut layers = Layers::new();
+        let table = toml::Table::try_from(self).map_err(|e| DatasetError::Invalid(format!("config: {e}")))?;
+        layers.push(table, "config");
+        check_integers(&layers)?;
+        self.check(&layers)
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    pub fn width(&self) -> u32 {
+        self.resolution[0]
+    }
+
+    pub fn height(&self) -> u32 {
+        self.resolution[1]
+    }
+
+    pub fn spread(&self) -> Result<Spread> {
+        self.lenses.spread.resolve().ok_or_else(|| {
+            DatasetError::config(
+                "config",
+                "lenses.spread",
+                "unknown spread; expected \"woodscape\", \"wide\" or a table",
+            )
+        })
+    }
+
+    /// Sequence counts per split: (train, val, test_unseen).
+    pub fn split_counts(&self) -> (usize, usize, usize) {
+        let n = self.sequences;
+        let val = (n as f64 * self.splits.val_fraction).round() as usize;
+        let test = (n as f64 * self.splits.test_unseen_fraction).round() as usize;
+        (n.saturating_sub(val + test), val, test)
+    }
+
+    /// The scene config that sequences of `kind` use: the built-in one, or `file`, with the
+    /// override keys on top.
+    pub fn scene_config(&self, kind: SceneKind) -> Result<SceneConfig> {
+        let (table, name) = match kind {
+            SceneKind::ParkingLot => (&self.scene.parking_lot, "parking-lot"),
+            SceneKind::Street => (&self.scene.street, "street"),
+        };
+        let mut overrides = table.clone();
+        let (base_text, base_origin) = match overrides.remove("file") {
+            Some(toml::Value::String(f)) => {
+                let path = match &self.base_dir {
+                    Some(dir) if Path::new(&f).is_relative() => dir.join(&f),
+                    _ => PathBuf::from(&f),
+                };
+                let text = std::fs::read_to_string(&path).map_err(|e| DatasetError::read(&path, e))?;
+                (text, path)
+            }
+            Some(other) => {
+                return Err(DatasetError::config(
+                    "config",
+                    format!("scene.{name}.file"),
+                    format!("must be a path string, got {other}"),
+                ));
+            }
+            None => (
+                match kind {
+                    SceneKind::ParkingLot => svdist_scenes::config::DEFAULT_PARKING_LOT_TOML,
+                    SceneKind::Street => svdist_scenes::config::DEFAULT_STREET_TOML,
+                }
+                .to_owned(),
+                PathBuf::from(format!("<built-in {name} scene config with [scene.{name}] overrides>")),
+            ),
+        };
+        if overrides.is_empty() {
+            let c = SceneConfig::from_toml_str(&base_text, &base_origin)?;
+            return self.check_scene_kind(c, kind, name);
+        }
+        let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| DatasetError::Config {
+            origin: base_origin.display().to_string(),
+            message: e.message().trim_end().to_owned(),
+        })?;
+        let mut ignored = BTreeMap::new();
+        merge(&mut base, overrides, "", "", &mut ignored);
+        let text = toml::to_string(&base).map_err(|e| DatasetError::Invalid(format!("scene.{name}: {e}")))?;
+        let origin = PathBuf::from(format!("[scene.{name}] over {}", base_origin.display()));
+        let c = SceneConfig::from_toml_str(&text, &origin)?;
+        self.check_scene_kind(c, kind, name)
+    }
+
+    fn check_scene_kind(&self, mut c: SceneConfig, kind: SceneKind, name: &str) -> Result<SceneConfig> {
+        if c.kind != kind {
+            return Err(DatasetError::config(
+                "config",
+                format!("scene.{name}"),
+                format!(
+                    "describes a scene of another kind ({:?}); it must be a {name} config",
+                    c.kind
+                ),
+            ));
+        }
+        c.source = None;
+        Ok(c)
+    }
+
+    fn check(&self, l: &Layers) -> Result<()> {
+        if !(self.frame_rate.is_finite() && self.frame_rate > 0.0) {
+            return Err(l.err(
+                "frame_rate",
+                format!(
+                    "must be a positive number of frames per second, got {}",
+                    self.frame_rate
+                ),
+            ));
+        }
+        let [t0, t1] = self.start_time;
+        if !(t0.is_finite() && t1.is_finite() && t0 >= 0.0 && t1 >= t0) {
+            return Err(l.err(
+                "start_time",
+                format!("must be [min, max] seconds with 0 ≤ min ≤ max, got [{t0}, {t1}]"),
+            ));
+        }
+        if self.scenes.is_empty() {
+            return Err(l.err(
+                "scenes",
+                "must name at least one scene kind (\"parking-lot\", \"street\")",
+            ));
+        }
+        let s = &self.splits;
+        for (key, v) in [
+            ("splits.val_fraction", s.val_fraction),
+            ("splits.test_unseen_fraction", s.test_unseen_fraction),
+        ] {
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                return Err(l.err(key, format!("must be a fraction in [0, 1), got {v}")));
+            }
+        }
+        let per_pose = self.lenses.count / 4;
+        if per_pose < s.held_out_per_pose + 1 {
+            return Err(l.err(
+                "lenses.count",
+                format!(
+                    "{} lens sets give {per_pose} per pose, too few to hold out {} per pose and keep one for training",
+                    self.lenses.count, s.held_out_per_pose
+                ),
+            ));
+        }
+        let (train, _, test) = self.split_counts();
+        if test > 0 && s.held_out_per_pose == 0 {
+            return Err(l.err(
+                "splits.held_out_per_pose",
+                "is 0, so test_unseen has no lenses; set it ≥ 1 or test_unseen_fraction = 0",
+            ));
+        }
+        if train == 0 {
+            return Err(l.err(
+                "sequences",
+                format!(
+                    "{} sequences leave none for train after val ({}) and test_unseen ({})",
+                    self.sequences, s.val_fraction, s.test_unseen_fraction
+                ),
+            ));
+        }
+        let r = &self.render;
+        if !(r.oversampling.is_finite() && r.oversampling > 0.0) {
+            return Err(l.err(
+                "render.oversampling",
+                format!("must be a positive number, got {}", r.oversampling),
+            ));
+        }
+        if !(r.near.is_finite() && r.near > 0.0) {
+            return Err(l.err(
+                "render.near",
+                format!("must be a positive number of metres, got {}", r.near),
+            ));
+        }
+        let spread = self.lenses.spread.resolve().ok_or_else(|| {
+            l.err(
+                "lenses.spread",
+                format!(
+                    "unknown spread {:?}; expected \"woodscape\", \"wide\" or a table",
+                    self.lenses.spread
+                ),
+            )
+        })?;
+        let lenses = sample_lens_sets(self.lenses.count, &spread, self.seed, &RadialPoly::WOODSCAPE_FRONT)
+            .map_err(|e| l.err("lenses.spread", format!("{}: {}", e.field, e.problem)))?;
+        let (w, h) = (self.width(), self.height());
+        for set in &lenses {
+            set.camera.resized(w, h).map_err(|e| {
+                l.err(
+                    "resolution",
+                    format!("lens set {} does not scale to {w}×{h}: {e}", set.id),
+                )
+            })?;
+        }
+        for kind in self.unique_scene_kinds() {
+            self.scene_config(kind)?;
+        }
+        Ok(())
+    }
+
+    /// The scene kinds in use, each once, in first-use order.
+    pub fn unique_scene_kinds(&self) -> Vec<SceneKind> {
+        let mut out = Vec::new();
+        for k in &self.scenes {
+            if !out.contains(k) {
+                out.push(*k);
+            }
+        }
+        out
+    }
+}
+
+fn apply_overrides(layers: &mut Layers, o: &Overrides) -> Result<()> {
+    if let Some(seed) = o.seed {
+        let v = i64::try_from(seed).map_err(|_| DatasetError::config("--seed", "seed", "must be below 2^63"))?;
+        layers.set("seed", toml::Value::Integer(v), "--seed");
+    }
+    if let Some(n) = o.sequences {
+        layers.set("sequences", toml::Value::Integer(n), "--sequences");
+    }
+    if let Some(n) = o.frames {
+        layers.set("frames", toml::Value::Integer(n), "--frames");
+    }
+    if let Some(r) = &o.resolution {
+        let bad = || {
+            DatasetError::config(
+                "--resolution",
+                "resolution",
+                format!("expected WIDTHxHEIGHT in pixels, e.g. 640x483, got `{r}`"),
+            )
+        };
+        let (w, h) = r.split_once(['x', 'X', '×']).ok_or_else(bad)?;
+        let w: i64 = w.trim().parse().map_err(|_| bad())?;
+        let h: i64 = h.trim().parse().map_err(|_| bad())?;
+        layers.set(
+            "resolution",
+            toml::Value::Array(vec![toml::Value::Integer(w), toml::Value::Integer(h)]),
+            "--resolution",
+        );
+    }
+    if let Some(s) = &o.spread {
+        if Spread::preset(s).is_none() {
+            return Err(DatasetError::config(
+                "--spread",
+                "lenses.spread",
+                format!("unknown spread `{s}`; expected woodscape or wide"),
+            ));
+        }
+        layers.set("lenses.spread", toml::Value::String(s.clone()), "--spread");
+    }
+    Ok(())
+}
+
+/// Whole numbers are checked before the typed parse, so that `frames = -3` or `resolution =
+/// [0, 242]` get a message that names the key and the rule rather than a type error.
+fn check_integers(l: &Layers) -> Result<()> {
+    let rules: [(&str, i64, i64, &str); 7] = [
+        ("seed", 0, i64::MAX, "a seed ≥ 0"),
+        ("sequences", 1, 1 << 24, "at least 1 sequence"),
+        (
+            "frames",
+            2,
+            1 << 24,
+            "at least 2 frames per sequence (every training frame needs t−1 and t+1)",
+        ),
+        ("lenses.count", 4, 4096, "at least 4 lens sets (one per pose)"),
+        ("splits.held_out_per_pose", 0, 1024, "a count ≥ 0"),
+        ("render.color_samples", 1, 16, "1 to 16 colour samples"),
+        ("render.max_face_size", 16, 1 << 16, "a face size of at least 16 texels"),
+    ];
+    for (key, min, max, rule) in rules {
+        if let Some(v) = lookup(&l.table, key) {
+            check_int(l, key, v, min, max, rule)?;
+        }
+    }
+    if let Some(v) = lookup(&l.table, "resolution") {
+        let items = v
+            .as_array()
+            .filter(|a| a.len() == 2)
+            .ok_or_else(|| l.err("resolution", format!("must be [width, height] in pixels, got {v}")))?;
+        for (item, what) in items.iter().zip(["width", "height"]) {
+            check_int(
+                l,
+                "resolution",
+                item,
+                8,
+                16384,
+                &format!("a {what} of 8 to 16384 pixels"),
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn check_int(l: &Layers, key: &str, v: &toml::Value, min: i64, max: i64, rule: &str) -> Result<()> {
+    match v.as_integer() {
+        Some(n) if (min..=max).contains(&n) => Ok(()),
+        Some(n) => Err(l.err(key, format!("must be {rule}, got {n}"))),
+        None => Err(l.err(key, format!("must be a whole number ({rule}), got {v}"))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_configs_parse_and_match_the_code_defaults() {
+        let d = GenerateConfig::default();
+        assert_eq!(d.resolution, [1280, 966]);
+        assert_eq!(d.lenses.count, 12);
+        assert_eq!(d.scenes, vec![SceneKind::ParkingLot, SceneKind::Street]);
+        assert_eq!(
+            d.mounts,
+            Mounts::default(),
+            "default.toml's mounts are WoodScape's nominal ones"
+        );
+        let t = GenerateConfig::preset(Preset::Tiny);
+        assert_eq!((t.sequences, t.frames, t.resolution), (3, 3, [320, 242]));
+        assert_eq!(t.lenses.count, 12);
+        assert_eq!(t.split_counts(), (1, 1, 1));
+        assert_eq!(t.scene_config(SceneKind::Street).unwrap().texture_size, 64);
+        assert_eq!(
+            d.scene_config(SceneKind::Street).unwrap(),
+            SceneConfig::default_street()
+        );
+    }
+
+    #[test]
+    fn errors_name_the_layer_and_the_key() {
+        let e = GenerateConfig::from_toml_str(Preset::Tiny, "frames = 0\n", "my.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("my.toml: `frames`: must be at least 2"), "{e}");
+        let e = GenerateConfig::from_toml_str(Preset::Default, "resolution = [-320, 242]\n", "r.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("r.toml: `resolution`") && e.contains("-320"), "{e}");
+        let e = GenerateConfig::from_toml_str(Preset::Default, "framez = 3\n", "k.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("k.toml") && e.contains("framez"), "{e}");
+        let e = GenerateConfig::from_toml_str(Preset::Default, "[render]\ncolour_samples = 3\n", "k.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("colour_samples"), "{e}");
+        let o = Overrides {
+            resolution: Some("640x-5".into()),
+            ..Default::default()
+        };
+        let e = GenerateConfig::load(Preset::Default, None, &o).unwrap_err().to_string();
+        assert!(e.starts_with("--resolution: `resolution`"), "{e}");
+        let e = GenerateConfig::from_toml_str(
+            Preset::Default,
+            "[lenses]\nspread = { focal_scale = 0.2, coefficient_scale = 0.3, principal_offset_px = 100000.0, aspect_ratio = 0.0 }\n",
+            "s.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("s.toml: `lenses.spread`") && e.contains("monotonic"),
+            "{e}"
+        );
+        let e = GenerateConfig::from_toml_str(Preset::Default, "[scene.street]\npedestrianz = 3\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("pedestrianz"), "{e}");
+    }
+
+    #[test]
+    fn layers_override_in_order() {
+        let o = Overrides {
+            frames: Some(5),
+            resolution: Some("64x48".into()),
+            spread: Some("wide".into()),
+            ..Default::default()
+        };
+        let c = GenerateConfig::layered(
+            Preset::Tiny,
+            Some((
+                "frames = 4\nseed = 9\n[mounts.FV]\norientation = { yaw_deg = 0.0, pitch_down_deg = 20.0 }\n",
+                "f.toml",
+            )),
+            &o,
+        )
+        .unwrap();
+        assert_eq!((c.frames, c.seed, c.resolution, c.sequences), (5, 9, [64, 48], 3));
+        assert_eq!(c.lenses.spread, SpreadSpec::Preset("wide".into()));
+        assert_eq!(
+            c.mounts.fv.translation,
+            [3.7484, 0.0, 0.66017],
+            "a mount's other keys stay"
+        );
+        // A config serialised into the manifest reads back as the same config.
+        let back: GenerateConfig = toml::from_str(&c.to_toml()).unwrap();
+        assert_eq!(back, c);
+    }
+}

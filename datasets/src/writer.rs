@@ -1,0 +1,288 @@
+//! Encoding and decoding of every file kind, with fixed settings so that the same pixels always
+//! give the same bytes: PNG (zlib level "default", adaptive filter; RGB8, 8-bit gray labels,
+//! 16-bit gray instances), OpenEXR (scan lines, ZIP per 16 lines, increasing line order; a
+//! float32 `distance` channel and a half-float `valid` channel, 1 or 0), and JSON (keys sorted,
+//! four-space indent, a final newline, as WoodScape's own tools write).
+
+use std::io::Cursor;
+use std::path::Path;
+
+use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+use image::{ExtendedColorType, ImageEncoder};
+use serde::{Deserialize, Serialize};
+use svdist_camera::Pose;
+use svdist_scenes::SemanticClass;
+
+use crate::error::{DatasetError, Result};
+
+/// Names of the EXR channels.
+pub const DISTANCE_CHANNEL: &str = "distance";
+pub const VALID_CHANNEL: &str = "valid";
+
+fn png(width: u32, height: u32, data: &[u8], color: ExtendedColorType) -> Vec<u8> {
+    let mut out = Vec::new();
+    let encoder = PngEncoder::new_with_quality(&mut out, CompressionType::Default, FilterType::Adaptive);
+    encoder
+        .write_image(data, width, height, color)
+        .expect("PNG encoding of an in-memory buffer of the right size cannot fail");
+    out
+}
+
+/// RGB8, 3 bytes a pixel, row-major.
+pub fn encode_rgb_png(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
+    assert_eq!(rgb.len(), (width * height * 3) as usize);
+    png(width, height, rgb, ExtendedColorType::Rgb8)
+}
+
+pub fn encode_gray8_png(width: u32, height: u32, v: &[u8]) -> Vec<u8> {
+    assert_eq!(v.len(), (width * height) as usize);
+    png(width, height, v, ExtendedColorType::L8)
+}
+
+pub fn encode_gray16_png(width: u32, height: u32, v: &[u16]) -> Vec<u8> {
+    assert_eq!(v.len(), (width * height) as usize);
+    let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_ne_bytes()).collect();
+    png(width, height, &bytes, ExtendedColorType::L16)
+}
+
+/// WoodScape's colour view of class ids (rgbLabels); ids without a class are black.
+pub fn rgb_labels(class: &[u8]) -> Vec<u8> {
+    let palette: Vec<[u8; 3]> = (0..=255u8)
+        .map(|id| SemanticClass::from_id(id).map_or([0, 0, 0], |c| c.rgb()))
+        .collect();
+    class.iter().flat_map(|&c| palette[c as usize]).collect()
+}
+
+pub fn encode_distance_exr(width: u32, height: u32, distance: &[f32], valid: &[bool]) -> Vec<u8> {
+    use exr::prelude::*;
+    assert_eq!(distance.len(), (width * height) as usize);
+    assert_eq!(valid.len(), distance.len());
+    let valid: Vec<f16> = valid
+        .iter()
+        .map(|&v| f16::from_f32(if v { 1.0 } else { 0.0 }))
+        .collect();
+    let channels = AnyChannels::sort(SmallVec::from_vec(vec![
+        AnyChannel::new(DISTANCE_CHANNEL, FlatSamples::F32(distance.to_vec())),
+        AnyChannel::new(VALID_CHANNEL, FlatSamples::F16(valid)),
+    ]));
+    let encoding = Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        LayerAttributes::default(),
+        encoding,
+        channels,
+    );
+    let mut out = Cursor::new(Vec::new());
+    Image::from_layer(layer)
+        .write()
+        .to_buffered(&mut out)
+        .expect("EXR encoding of an in-memory image cannot fail");
+    out.into_inner()
+}
+
+/// A decoded distance file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DistanceImage {
+    pub width: u32,
+    pub height: u32,
+    pub distance: Vec<f32>,
+    pub valid: Vec<bool>,
+}
+
+pub fn decode_distance_exr(bytes: &[u8], path: &Path) -> Result<DistanceImage> {
+    use exr::prelude::*;
+    let bad = |m: String| DatasetError::corrupt(path, m);
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(|e| bad(format!("not a readable OpenEXR file: {e}")))?;
+    let layer = image.layer_data;
+    let size = layer.size;
+    let (width, height) = (size.width() as u32, size.height() as u32);
+    let channel = |name: &str| {
+        layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name == *name)
+            .ok_or_else(|| bad(format!("OpenEXR file has no `{name}` channel")))
+    };
+    let distance: Vec<f32> = match &channel(DISTANCE_CHANNEL)?.sample_data {
+        FlatSamples::F32(v) => v.clone(),
+        _ => return Err(bad(format!("channel `{DISTANCE_CHANNEL}` is not float32"))),
+    };
+    let valid: Vec<bool> = channel(VALID_CHANNEL)?
+        .sample_data
+        .values_as_f32()
+        .map(|v| v != 0.0)
+        .collect();
+    Ok(DistanceImage {
+        width,
+        height,
+        distance,
+        valid,
+    })
+}
+
+/// The width and height an EXR file declares, from its header only.
+pub fn exr_size(bytes: &[u8], path: &Path) -> Result<(u32, u32)> {
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
+        .map_err(|e| DatasetError::corrupt(path, format!("not a readable OpenEXR file: {e}")))?;
+    let header = meta
+        .headers
+        .first()
+        .ok_or_else(|| DatasetError::corrupt(path, "OpenEXR file has no layer"))?;
+    Ok((header.layer_size.width() as u32, header.layer_size.height() as u32))
+}
+
+/// Decodes a PNG fully.
+pub fn decode_png(bytes: &[u8], path: &Path) -> Result<image::DynamicImage> {
+    image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
+        .map_err(|e| DatasetError::corrupt(path, format!("not a readable PNG: {e}")))
+}
+
+/// Size and colour type of a PNG, from its header only.
+pub fn png_header(bytes: &[u8], path: &Path) -> Result<(u32, u32, image::ColorType)> {
+    use image::ImageDecoder;
+    let d = image::codecs::png::PngDecoder::new(Cursor::new(bytes))
+        .map_err(|e| DatasetError::corrupt(path, format!("not a readable PNG: {e}")))?;
+    let (w, h) = d.dimensions();
+    Ok((w, h, d.color_type()))
+}
+
+/// JSON as WoodScape writes it: keys sorted, four-space indent, a final newline.
+pub fn to_json_pretty<T: Serialize>(value: &T) -> Vec<u8> {
+    // Through `Value` so that map keys come out sorted whatever the struct order.
+    let value = serde_json::to_value(value).expect("svdist's own types always serialise");
+    let mut out = Vec::new();
+    let formatter = serde_json::ser::PrettyFormatter::with_indent(b"    ");
+    let mut ser = serde_json::Serializer::with_formatter(&mut out, formatter);
+    value.serialize(&mut ser).expect("a JSON value always serialises");
+    out.push(b'\n');
+    out
+}
+
+/// A pose as calibration files write extrinsics: quaternion (x, y, z, w) and translation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseJson {
+    pub quaternion: [f64; 4],
+    pub translation: [f64; 3],
+}
+
+impl PoseJson {
+    pub fn from_pose(p: &Pose) -> PoseJson {
+        PoseJson {
+            quaternion: p.quaternion_xyzw(),
+            translation: p.translation.to_array(),
+        }
+    }
+
+    pub fn pose(&self) -> Pose {
+        Pose::from_xyzw(self.quaternion, self.translation)
+    }
+}
+
+/// `vehicle_data/{rgb_images,previous_images}/*.json`. WoodScape's files have `timestamp` (µs)
+/// and `ego_speed` (km/h); svdist adds the ego pose in the sequence's world frame
+/// (vehicle → world), the sequence and the frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VehicleData {
+    /// Microseconds since the start of the sequence's scene clock.
+    pub timestamp: i64,
+    /// km/h.
+    pub ego_speed: f64,
+    /// Vehicle → world.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ego_pose: Option<PoseJson>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sequence: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<u64>,
+}
+
+impl VehicleData {
+    pub fn parse(bytes: &[u8], path: &Path) -> Result<VehicleData> {
+        let v: serde_json::Value =
+            serde_json::from_slice(bytes).map_err(|e| DatasetError::corrupt(path, format!("not valid JSON: {e}")))?;
+        let obj = v
+            .as_object()
+            .ok_or_else(|| DatasetError::corrupt(path, "must be a JSON object"))?;
+        let number = |key: &str| -> Result<f64> {
+            match obj.get(key) {
+                None => Err(DatasetError::corrupt(path, format!("field `{key}`: missing"))),
+                Some(v) => v
+                    .as_f64()
+                    .or_else(|| v.as_str().and_then(|s| s.trim().parse().ok()))
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| {
+                        DatasetError::corrupt(path, format!("field `{key}`: must be a finite number, got {v}"))
+                    }),
+            }
+        };
+        let timestamp = number("timestamp")?;
+        let ego_speed = number("ego_speed")?;
+        let ego_pose = match obj.get("ego_pose") {
+            None => None,
+            Some(p) => {
+                let pose: PoseJson = serde_json::from_value(p.clone())
+                    .map_err(|e| DatasetError::corrupt(path, format!("field `ego_pose`: {e}")))?;
+                let n = pose.quaternion.iter().map(|q| q * q).sum::<f64>().sqrt();
+                if !(n - 1.0).abs().lt(&0.01) || pose.translation.iter().any(|t| !t.is_finite()) {
+                    return Err(DatasetError::corrupt(
+                        path,
+                        "field `ego_pose`: not a unit quaternion and a finite translation",
+                    ));
+                }
+                Some(pose)
+            }
+        };
+        Ok(VehicleData {
+            timestamp: timestamp.round() as i64,
+            ego_speed,
+            ego_pose,
+            sequence: obj.get("sequence").and_then(|v| v.as_u64()).map(|v| v as usize),
+            frame: obj.get("frame").and_then(|v| v.as_u64()),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn files_round_trip_bit_exactly() {
+        let p = Path::new("x");
+        let (w, h) = (5u32, 3u32);
+        let distance: Vec<f32> = (0..15)
+            .map(|i| if i % 4 == 0 { 0.0 } else { i as f32 * 1.37 + 0.001 })
+            .collect();
+        let valid: Vec<bool> = (0..15).map(|i| i % 4 != 0).collect();
+        let exr = encode_distance_exr(w, h, &distance, &valid);
+        assert_eq!(
+            exr,
+            encode_distance_exr(w, h, &distance, &valid),
+            "same input, same bytes"
+        );
+        let d = decode_distance_exr(&exr, p).unwrap();
+        assert_eq!((d.width, d.height), (w, h));
+        assert_eq!(d.distance, distance);
+        assert_eq!(d.valid, valid);
+        assert_eq!(exr_size(&exr, p).unwrap(), (w, h));
+        let ids: Vec<u16> = (0..15).map(|i| i * 4001).collect();
+        let png16 = encode_gray16_png(w, h, &ids);
+        let back = decode_png(&png16, p).unwrap().into_luma16();
+        assert_eq!(back.into_raw(), ids);
+        assert_eq!(png_header(&png16, p).unwrap(), (w, h, image::ColorType::L16));
+        assert!(decode_png(&png16[..png16.len() / 2], p).is_err());
+    }
+}

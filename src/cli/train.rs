@@ -1,0 +1,252 @@
+//! `svdist train`, `svdist eval`, `svdist predict`: the supervised distance network.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use burn::prelude::Device;
+use svdist_datasets::Split;
+use svdist_trainer::training::{TrainConfig, train};
+
+/// The device the network runs on: the CPU backend (flex) unless built with a GPU feature and asked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DeviceKind {
+    Cpu,
+    #[cfg(feature = "wgpu")]
+    Wgpu,
+    #[cfg(feature = "cuda")]
+    Cuda,
+}
+
+impl DeviceKind {
+    pub fn device(self) -> Device {
+        match self {
+            DeviceKind::Cpu => Device::flex(),
+            #[cfg(feature = "wgpu")]
+            DeviceKind::Wgpu => Device::wgpu(Default::default()),
+            #[cfg(feature = "cuda")]
+            DeviceKind::Cuda => Device::cuda(0),
+        }
+    }
+}
+
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// A dataset written by `svdist generate` (its train split is used).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The run folder: config, metrics log, checkpoints.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A training config (JSON, the fields of TrainConfig); flags below override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The baseline: C_t's six channels are zero.
+    #[arg(long)]
+    pub no_camera_tensor: bool,
+    #[arg(long)]
+    pub steps: Option<usize>,
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// Network input size, WxH (multiples of 32).
+    #[arg(long)]
+    pub size: Option<String>,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    #[arg(long)]
+    pub base_channels: Option<usize>,
+    /// Continue the run in --out from its newest checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub device: DeviceKind,
+}
+
+pub fn parse_size(text: &str) -> Result<(u32, u32)> {
+    let (w, h) = text
+        .split_once('x')
+        .with_context(|| format!("--size must be WxH, got `{text}`"))?;
+    Ok((w.parse().context("--size width")?, h.parse().context("--size height")?))
+}
+
+pub fn run_train(args: &TrainArgs) -> Result<()> {
+    let mut config = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            serde_json::from_str(&text).with_context(|| format!("{}: not a valid training config", path.display()))?
+        }
+        None => TrainConfig::default(),
+    };
+    if args.no_camera_tensor {
+        config.model.camera_tensor = false;
+    }
+    if let Some(s) = args.steps {
+        config.steps = s;
+    }
+    if let Some(b) = args.batch_size {
+        config.batch_size = b;
+    }
+    if let Some(size) = &args.size {
+        (config.width, config.height) = parse_size(size)?;
+    }
+    if let Some(seed) = args.seed {
+        config.seed = seed;
+    }
+    if let Some(c) = args.base_channels {
+        config.model.base_channels = c;
+    }
+    let summary = train(&args.data, &args.out, &config, args.resume, &args.device.device())?;
+    println!(
+        "trained {} steps in {:.0} s; final loss {:.4}; run in {}",
+        summary.steps,
+        summary.seconds,
+        summary.final_loss,
+        args.out.display()
+    );
+    Ok(())
+}
+
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    #[arg(long)]
+    pub run: PathBuf,
+    #[arg(long)]
+    pub data: PathBuf,
+    /// train, val or test_unseen.
+    #[arg(long, default_value = "test_unseen")]
+    pub split: String,
+    /// Scale each prediction by median(gt)/median(pred) first (for self-supervised runs).
+    #[arg(long)]
+    pub median_scaling: bool,
+    /// Where to write the JSON report (default: RUN/eval-SPLIT.json).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub device: DeviceKind,
+}
+
+pub fn parse_split(text: &str) -> Result<Split> {
+    match Split::ALL.into_iter().find(|s| s.as_str() == text) {
+        Some(s) => Ok(s),
+        None => bail!("unknown split `{text}`; expected train, val or test_unseen"),
+    }
+}
+
+pub fn run_eval(args: &EvalArgs) -> Result<()> {
+    let split = parse_split(&args.split)?;
+    let report =
+        svdist_trainer::eval::evaluate(&args.run, &args.data, split, args.median_scaling, &args.device.device())?;
+    println!(
+        "{} on {} ({}):\n{}",
+        args.run.display(),
+        args.data.display(),
+        split.as_str(),
+        report.table()
+    );
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run.join(format!("eval-{}.json", split.as_str())));
+    let json = serde_json::to_vec_pretty(&report)?;
+    svdist_camera::write_atomic(&out, &json).with_context(|| format!("writing {}", out.display()))?;
+    println!("written to {}", out.display());
+    Ok(())
+}
+
+#[derive(clap::Args)]
+pub struct PredictArgs {
+    #[arg(long)]
+    pub run: PathBuf,
+    /// An RGB PNG.
+    #[arg(long)]
+    pub image: PathBuf,
+    /// Its WoodScape calibration JSON (same size as the image).
+    #[arg(long)]
+    pub calib: PathBuf,
+    /// Output prefix: writes PREFIX.exr (metres) and PREFIX.png (colour-mapped, 0–40 m).
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub device: DeviceKind,
+}
+
+pub fn run_predict(args: &PredictArgs) -> Result<()> {
+    let p = svdist_trainer::inference::predict(&args.run, &args.image, &args.calib, &args.device.device())?;
+    let valid = vec![true; p.distance.len()];
+    let exr = args.out.with_extension("exr");
+    let png = args.out.with_extension("png");
+    let bytes = svdist_datasets::writer::encode_distance_exr(p.width, p.height, &p.distance, &valid);
+    svdist_camera::write_atomic(&exr, &bytes).with_context(|| format!("writing {}", exr.display()))?;
+    let rgb: Vec<u8> = p
+        .distance
+        .iter()
+        .flat_map(|&d| svdist_datasets::preview::distance_colour(d, 40.0))
+        .collect();
+    let bytes = svdist_datasets::writer::encode_rgb_png(p.width, p.height, &rgb);
+    svdist_camera::write_atomic(&png, &bytes).with_context(|| format!("writing {}", png.display()))?;
+    println!("{} and {} ({}×{})", exr.display(), png.display(), p.width, p.height);
+    Ok(())
+}
+
+#[derive(clap::Subcommand)]
+pub enum ExperimentCommand {
+    /// Train with and without C_t on the train lenses, test on seen and unseen lenses, report.
+    Generalisation(GeneralisationArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PresetArg {
+    Cpu,
+    Full,
+}
+
+#[derive(clap::Args)]
+pub struct GeneralisationArgs {
+    /// `cpu`: about an hour or less on two cores; `full`: the real study (three seeds).
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub preset: PresetArg,
+    /// The lens spread of the generated dataset.
+    #[arg(long, default_value = "woodscape", value_parser = ["woodscape", "wide"])]
+    pub spread: String,
+    /// Where the dataset, the runs and the report go (everything is resumable).
+    #[arg(long, default_value = "experiments/generalisation")]
+    pub out: PathBuf,
+    /// Use this dataset instead of generating one.
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    #[arg(long)]
+    pub steps: Option<usize>,
+    #[arg(long)]
+    pub seeds: Option<usize>,
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub device: DeviceKind,
+}
+
+pub fn run_experiment(command: &ExperimentCommand) -> Result<()> {
+    let ExperimentCommand::Generalisation(args) = command;
+    use svdist_trainer::experiment::{ExperimentOptions, ExperimentPreset, run_generalisation};
+    let mut settings = match args.preset {
+        PresetArg::Cpu => ExperimentPreset::Cpu,
+        PresetArg::Full => ExperimentPreset::Full,
+    }
+    .settings();
+    if let Some(s) = args.steps {
+        settings.train.steps = s;
+    }
+    if let Some(n) = args.seeds {
+        settings.seeds = n;
+    }
+    let options = ExperimentOptions {
+        out: args.out.clone(),
+        spread: args.spread.clone(),
+        data: args.data.clone(),
+        settings,
+    };
+    let report = run_generalisation(&options, &args.device.device())?;
+    println!(
+        "{}\nreport: {} ({:.0} s)",
+        report.markdown,
+        report.report_path.display(),
+        report.seconds
+    );
+    Ok(())
+}

@@ -1,0 +1,121 @@
+//! Evaluation of a trained run on a split: the seven metrics per camera and overall, optionally
+//! with median scaling.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+use svdist_datasets::{Dataset, Filter, Split};
+
+use crate::data::{Item, batch, load_items};
+use crate::error::TrainError;
+use crate::metrics::{DistanceMetrics, FISHEYE_CAP, MetricAccumulator, PINHOLE_CAP};
+use crate::model::DistanceNet;
+use crate::training::{TrainConfig, latest_checkpoint, load_weights, run_config};
+
+/// A run's newest weights, on `device`, ready for inference.
+pub fn load_model(run: &Path, device: &Device) -> Result<(TrainConfig, DistanceNet), TrainError> {
+    let (_, config) = run_config(run)?;
+    let (_, dir) = latest_checkpoint(run)?;
+    let mut model = config.model.init(device);
+    load_weights(&mut model, &dir.join("model.safetensors"))?;
+    Ok((config, model.valid()))
+}
+
+/// The cap the metrics use for a lens: 80 m for a pinhole, 40 m for every fisheye model.
+pub fn cap_for(item: &Item) -> f32 {
+    if item.lens_model.model_name() == "pinhole" {
+        PINHOLE_CAP
+    } else {
+        FISHEYE_CAP
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EvalReport {
+    pub run: PathBuf,
+    pub data: PathBuf,
+    pub split: String,
+    pub median_scaling: bool,
+    pub overall: DistanceMetrics,
+    pub per_camera: BTreeMap<String, DistanceMetrics>,
+}
+
+/// Predicted distance for items, in batches, on `device`.
+pub fn predict_items(model: &DistanceNet, items: &[&Item], batch_size: usize, device: &Device) -> Vec<Vec<f32>> {
+    let mut out = Vec::with_capacity(items.len());
+    for chunk in items.chunks(batch_size.max(1)) {
+        let b = batch(chunk, device);
+        let pred = model
+            .forward(b.image, b.ct)
+            .into_data()
+            .try_to_vec::<f32>()
+            .expect("f32 output");
+        let per = pred.len() / chunk.len();
+        out.extend(pred.chunks(per).map(<[f32]>::to_vec));
+    }
+    out
+}
+
+pub fn evaluate(
+    run: &Path,
+    data: &Path,
+    split: Split,
+    median_scaling: bool,
+    device: &Device,
+) -> Result<EvalReport, TrainError> {
+    let (config, model) = load_model(run, device)?;
+    let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
+    let entries = dataset.select(&Filter::split(split));
+    if entries.is_empty() {
+        return Err(TrainError::Data(format!(
+            "{}: no images in the {} split",
+            data.display(),
+            split.as_str()
+        )));
+    }
+    let items = load_items(&dataset, &entries, config.width, config.height)?;
+    let refs: Vec<&Item> = items.iter().collect();
+    let preds = predict_items(&model, &refs, config.batch_size, device);
+    let mut overall = MetricAccumulator::default();
+    let mut per_camera: BTreeMap<String, MetricAccumulator> = BTreeMap::new();
+    for (item, pred) in items.iter().zip(&preds) {
+        let mut acc = MetricAccumulator::default();
+        acc.add(pred, &item.distance, &item.valid, cap_for(item), median_scaling);
+        overall.merge(&acc);
+        per_camera
+            .entry(item.camera.as_str().to_owned())
+            .or_default()
+            .merge(&acc);
+    }
+    Ok(EvalReport {
+        run: run.to_owned(),
+        data: data.to_owned(),
+        split: split.as_str().to_owned(),
+        median_scaling,
+        overall: overall.finish(),
+        per_camera: per_camera.into_iter().map(|(k, v)| (k, v.finish())).collect(),
+    })
+}
+
+impl EvalReport {
+    /// A markdown table: one row per camera and the overall row.
+    pub fn table(&self) -> String {
+        let mut s =
+            String::from("| camera | images | Abs Rel | Sq Rel | RMSE | RMSE log | δ<1.25 | δ<1.25² | δ<1.25³ |\n");
+        s.push_str("|---|---|---|---|---|---|---|---|---|\n");
+        let row = |name: &str, m: &DistanceMetrics| {
+            let v = m.values();
+            format!(
+                "| {name} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
+                m.images, v[0], v[1], v[2], v[3], v[4], v[5], v[6]
+            )
+        };
+        for (name, m) in &self.per_camera {
+            s.push_str(&row(name, m));
+        }
+        s.push_str(&row("all", &self.overall));
+        s
+    }
+}

@@ -1,0 +1,307 @@
+//! The experiment svdist exists for: train on the images of some lenses, test on lenses never
+//! seen in training, with and without C_t (same seed, steps and data order), over seeds, and
+//! report it laid out like the paper's "Ablation study on multiple cameras".
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::prelude::Device;
+use svdist_camera::{CameraName, write_atomic};
+use svdist_datasets::{Dataset, Filter, GenerateConfig, GenerateOptions, Overrides, Preset, Split, generate};
+
+use crate::data::load_items;
+use crate::error::TrainError;
+use crate::eval::{EvalReport, evaluate, load_model, predict_items};
+use crate::metrics::DistanceMetrics;
+use crate::model::ModelConfig;
+use crate::training::{TrainConfig, latest_checkpoint, train};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExperimentPreset {
+    /// About an hour or less on two CPU cores.
+    Cpu,
+    /// The real study: full-size dataset, ResNet-18, three seeds.
+    Full,
+}
+
+/// Everything the experiment runs with.
+#[derive(Clone, Debug)]
+pub struct ExperimentSettings {
+    pub sequences: i64,
+    pub frames: i64,
+    pub resolution: String,
+    pub train: TrainConfig,
+    pub seeds: usize,
+}
+
+impl ExperimentPreset {
+    pub fn settings(self) -> ExperimentSettings {
+        match self {
+            ExperimentPreset::Cpu => ExperimentSettings {
+                sequences: 8,
+                frames: 8,
+                resolution: "512x386".into(),
+                train: TrainConfig {
+                    model: ModelConfig::new().with_base_channels(16),
+                    steps: 600,
+                    batch_size: 4,
+                    width: 256,
+                    height: 192,
+                    checkpoint_every: 100,
+                    ..Default::default()
+                },
+                seeds: 1,
+            },
+            ExperimentPreset::Full => ExperimentSettings {
+                sequences: 48,
+                frames: 20,
+                resolution: "1280x966".into(),
+                train: TrainConfig {
+                    model: ModelConfig::new().with_base_channels(64).with_blocks([2, 2, 2, 2]),
+                    steps: 20_000,
+                    batch_size: 8,
+                    width: 512,
+                    height: 384,
+                    checkpoint_every: 500,
+                    ..Default::default()
+                },
+                seeds: 3,
+            },
+        }
+    }
+}
+
+pub struct ExperimentOptions {
+    pub out: PathBuf,
+    pub spread: String,
+    /// An existing dataset to use instead of generating one.
+    pub data: Option<PathBuf>,
+    pub settings: ExperimentSettings,
+}
+
+/// One (C_t or not) × (seen or unseen) cell per camera, mean and spread over seeds.
+#[derive(Clone, Debug, Default)]
+pub struct Cell {
+    pub runs: Vec<DistanceMetrics>,
+}
+
+impl Cell {
+    fn stat(&self, f: fn(&DistanceMetrics) -> f64) -> (f64, f64) {
+        let v: Vec<f64> = self.runs.iter().map(f).collect();
+        let n = v.len().max(1) as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+        (mean, sd)
+    }
+}
+
+pub struct ExperimentReport {
+    pub markdown: String,
+    pub seconds: f64,
+    pub report_path: PathBuf,
+}
+
+const VARIANTS: [(&str, bool); 2] = [("with C_t", true), ("without C_t", false)];
+const SPLITS: [(&str, Split); 2] = [
+    ("seen lenses (val)", Split::Val),
+    ("unseen lenses (test_unseen)", Split::TestUnseen),
+];
+
+pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> Result<ExperimentReport, TrainError> {
+    let started = Instant::now();
+    let s = &options.settings;
+    let data = match &options.data {
+        Some(d) => d.clone(),
+        None => {
+            let data = options.out.join(format!("data-{}", options.spread));
+            let overrides = Overrides {
+                sequences: Some(s.sequences),
+                frames: Some(s.frames),
+                resolution: Some(s.resolution.clone()),
+                spread: Some(options.spread.clone()),
+                ..Default::default()
+            };
+            let config =
+                GenerateConfig::load(Preset::Default, None, &overrides).map_err(|e| TrainError::Data(e.to_string()))?;
+            let mut generate_options = GenerateOptions::new(&data);
+            generate_options.progress = true;
+            // Resumable: a dataset already complete on disk is only checked.
+            generate(&config, &generate_options).map_err(|e| TrainError::Data(e.to_string()))?;
+            data
+        }
+    };
+    // cells[(variant, split, camera or "all")]
+    let mut cells: BTreeMap<(usize, usize, String), Cell> = BTreeMap::new();
+    let mut last_runs = Vec::new();
+    for seed in 0..s.seeds as u64 {
+        for (v, (name, camera_tensor)) in VARIANTS.iter().enumerate() {
+            let run = options
+                .out
+                .join(format!("runs-{}", options.spread))
+                .join(format!("seed{seed}"))
+                .join(name.replace(' ', "_"));
+            let mut config = s.train.clone();
+            config.seed = seed;
+            config.model.camera_tensor = *camera_tensor;
+            let done = latest_checkpoint(&run)
+                .map(|(step, _)| step >= config.steps)
+                .unwrap_or(false);
+            if !done {
+                eprintln!("training {name}, seed {seed} → {}", run.display());
+                train(&data, &run, &config, run.join("latest.json").exists(), device)?;
+            }
+            for (k, (_, split)) in SPLITS.iter().enumerate() {
+                let report: EvalReport = evaluate(&run, &data, *split, false, device)?;
+                let json = serde_json::to_vec_pretty(&report).expect("plain data");
+                let path = run.join(format!("eval-{}.json", split.as_str()));
+                write_atomic(&path, &json).map_err(|e| TrainError::io(&path, e))?;
+                for (cam, m) in &report.per_camera {
+                    cells.entry((v, k, cam.clone())).or_default().runs.push(*m);
+                }
+                cells.entry((v, k, "all".into())).or_default().runs.push(report.overall);
+            }
+            if seed == 0 {
+                last_runs.push(run);
+            }
+        }
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    let markdown = table(&cells, options, &data, seconds);
+    let report_path = options.out.join(format!("report-{}.md", options.spread));
+    write_atomic(&report_path, markdown.as_bytes()).map_err(|e| TrainError::io(&report_path, e))?;
+    samples(
+        &data,
+        &last_runs,
+        &options.out.join(format!("samples-{}.png", options.spread)),
+        device,
+    )?;
+    Ok(ExperimentReport {
+        markdown,
+        seconds,
+        report_path,
+    })
+}
+
+fn table(
+    cells: &BTreeMap<(usize, usize, String), Cell>,
+    options: &ExperimentOptions,
+    data: &Path,
+    seconds: f64,
+) -> String {
+    let s = &options.settings;
+    let mut md = format!(
+        "# Camera generalisation: spread `{}`\n\nDataset `{}`; {} seed(s); {} steps of batch {} at {}×{}; \
+         model base_channels {}, blocks {:?}. Mean ± spread (population s.d.) over seeds; distances capped at 40 m. \
+         Wall time {:.0} s.\n\n",
+        options.spread,
+        data.display(),
+        s.seeds,
+        s.train.steps,
+        s.train.batch_size,
+        s.train.width,
+        s.train.height,
+        s.train.model.base_channels,
+        s.train.model.blocks,
+        seconds
+    );
+    md.push_str(
+        "| camera | C_t | lenses | Abs Rel ↓ | Sq Rel ↓ | RMSE ↓ | RMSE log ↓ | δ<1.25 ↑ | δ<1.25² ↑ | δ<1.25³ ↑ |\n",
+    );
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    let cams: Vec<String> = CameraName::ALL
+        .iter()
+        .map(|c| c.as_str().to_owned())
+        .chain(["all".to_owned()])
+        .collect();
+    let getters: [fn(&DistanceMetrics) -> f64; 7] = [
+        |m| m.abs_rel,
+        |m| m.sq_rel,
+        |m| m.rmse,
+        |m| m.rmse_log,
+        |m| m.a1,
+        |m| m.a2,
+        |m| m.a3,
+    ];
+    for cam in &cams {
+        for (k, (split_name, _)) in SPLITS.iter().enumerate() {
+            for (v, (variant, _)) in VARIANTS.iter().enumerate() {
+                let Some(cell) = cells.get(&(v, k, cam.clone())) else {
+                    continue;
+                };
+                let values: Vec<String> = getters
+                    .iter()
+                    .map(|g| {
+                        let (mean, sd) = cell.stat(*g);
+                        if cell.runs.len() > 1 {
+                            format!("{mean:.3} ± {sd:.3}")
+                        } else {
+                            format!("{mean:.3}")
+                        }
+                    })
+                    .collect();
+                md.push_str(&format!(
+                    "| {cam} | {variant} | {split_name} | {} |\n",
+                    values.join(" | ")
+                ));
+            }
+        }
+    }
+    md
+}
+
+/// The first unseen-lens image of each camera: RGB, ground truth, and the prediction of each
+/// variant, colour-mapped 0–40 m, one row per camera.
+fn samples(data: &Path, runs: &[PathBuf], out: &Path, device: &Device) -> Result<(), TrainError> {
+    let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
+    let mut picked = Vec::new();
+    for cam in CameraName::ALL {
+        let filter = Filter {
+            splits: vec![Split::TestUnseen],
+            cameras: vec![cam],
+            ..Default::default()
+        };
+        if let Some(e) = dataset.select(&filter).first() {
+            picked.push(*e);
+        }
+    }
+    let Some(first_run) = runs.first() else { return Ok(()) };
+    let (config, _) = load_model(first_run, device)?;
+    let (w, h) = (config.width as usize, config.height as usize);
+    let items = load_items(&dataset, &picked, config.width, config.height)?;
+    let refs: Vec<_> = items.iter().collect();
+    let mut preds = Vec::new();
+    for run in runs {
+        let (_, model) = load_model(run, device)?;
+        preds.push(predict_items(&model, &refs, 4, device));
+    }
+    let columns = 2 + runs.len();
+    let mut sheet = vec![0u8; columns * w * items.len() * h * 3];
+    let mut put = |row: usize, col: usize, rgb: &dyn Fn(usize) -> [u8; 3]| {
+        for y in 0..h {
+            for x in 0..w {
+                let at = ((row * h + y) * columns * w + col * w + x) * 3;
+                sheet[at..at + 3].copy_from_slice(&rgb(y * w + x));
+            }
+        }
+    };
+    let colour = |d: f32, ok: bool| {
+        if ok {
+            svdist_datasets::preview::distance_colour(d, 40.0)
+        } else {
+            [0, 0, 0]
+        }
+    };
+    for (row, item) in items.iter().enumerate() {
+        let n = w * h;
+        put(row, 0, &|i| {
+            std::array::from_fn(|c| ((item.image[c * n + i] * 0.225 + 0.45).clamp(0.0, 1.0) * 255.0) as u8)
+        });
+        put(row, 1, &|i| colour(item.distance[i], item.valid[i]));
+        for (r, p) in preds.iter().enumerate() {
+            put(row, 2 + r, &|i| colour(p[row][i], item.valid[i]));
+        }
+    }
+    let png = svdist_datasets::writer::encode_rgb_png((columns * w) as u32, (items.len() * h) as u32, &sheet);
+    write_atomic(out, &png).map_err(|e| TrainError::io(out, e))
+}

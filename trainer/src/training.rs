@@ -1,0 +1,431 @@
+//! Supervised training on exact ground truth: Adam with the paper's step schedule scaled to the
+//! run length, a seeded data order that depends only on (seed, step) so that `--resume`
+//! continues exactly, checkpoints written atomically, and a JSON-lines metrics log.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+use serde::{Deserialize, Serialize};
+use svdist_camera::write_atomic;
+use svdist_datasets::{Dataset, Filter, Split};
+
+use crate::data::{Item, batch, check_size, load_items};
+use crate::error::TrainError;
+use crate::loss::log_l1;
+use crate::model::{DistanceNet, ModelConfig};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    pub model: ModelConfig,
+    pub steps: usize,
+    pub batch_size: usize,
+    /// The paper's 4·10⁻⁴, dropped to `final_learning_rate` after `drop_at` of the run
+    /// (the paper: 10⁻⁵ after 7 of 10 epochs).
+    pub learning_rate: f64,
+    pub final_learning_rate: f64,
+    pub drop_at: f64,
+    /// The network's input size (multiples of 32); images and calibrations are scaled to it.
+    pub width: u32,
+    pub height: u32,
+    pub seed: u64,
+    pub checkpoint_every: usize,
+    pub log_every: usize,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            model: ModelConfig::new(),
+            steps: 2000,
+            batch_size: 4,
+            learning_rate: 4e-4,
+            final_learning_rate: 1e-5,
+            drop_at: 0.7,
+            width: 256,
+            height: 192,
+            seed: 0,
+            checkpoint_every: 250,
+            log_every: 10,
+        }
+    }
+}
+
+impl TrainConfig {
+    pub fn validate(&self) -> Result<(), TrainError> {
+        check_size(self.width, self.height)?;
+        let bad = |m: String| Err(TrainError::Config(m));
+        if self.steps == 0 || self.batch_size == 0 || self.checkpoint_every == 0 || self.log_every == 0 {
+            return bad("steps, batch_size, checkpoint_every and log_every must be positive".into());
+        }
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !positive(self.learning_rate) || !positive(self.final_learning_rate) || !(0.0..=1.0).contains(&self.drop_at)
+        {
+            return bad("learning rates must be positive and drop_at within [0, 1]".into());
+        }
+        if self.model.base_channels == 0 {
+            return bad("model.base_channels must be positive".into());
+        }
+        Ok(())
+    }
+
+    pub fn learning_rate_at(&self, step: usize) -> f64 {
+        if (step as f64) < self.drop_at * self.steps as f64 {
+            self.learning_rate
+        } else {
+            self.final_learning_rate
+        }
+    }
+}
+
+/// The run folder's files.
+pub struct RunPaths {
+    pub root: PathBuf,
+}
+
+impl RunPaths {
+    pub fn new(root: impl Into<PathBuf>) -> Self {
+        RunPaths { root: root.into() }
+    }
+    pub fn config(&self) -> PathBuf {
+        self.root.join("config.json")
+    }
+    pub fn metrics(&self) -> PathBuf {
+        self.root.join("metrics.jsonl")
+    }
+    pub fn latest(&self) -> PathBuf {
+        self.root.join("latest.json")
+    }
+    pub fn checkpoint(&self, step: usize) -> PathBuf {
+        self.root.join("checkpoints").join(format!("step-{step:08}"))
+    }
+}
+
+/// Which checkpoint is current: written last, atomically, so a kill mid-save leaves the
+/// previous one in force.
+#[derive(Debug, Serialize, Deserialize)]
+struct Latest {
+    step: usize,
+    checkpoint: String,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct RunConfig {
+    data: PathBuf,
+    train: TrainConfig,
+}
+
+/// The training images' order: batch element j of step s is the (s·b + j)-th image of an
+/// endless sequence of seeded permutations, one per epoch.
+pub fn batch_indices(seed: u64, step: usize, batch_size: usize, n: usize) -> Vec<usize> {
+    (0..batch_size)
+        .map(|j| {
+            let i = step * batch_size + j;
+            let (epoch, pos) = (i / n, i % n);
+            permutation(seed, epoch as u64, n)[pos]
+        })
+        .collect()
+}
+
+fn permutation(seed: u64, epoch: u64, n: usize) -> Vec<usize> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(epoch);
+    let mut p: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        p.swap(i, j);
+    }
+    p
+}
+
+fn json<T: Serialize>(value: &T) -> Vec<u8> {
+    let mut v = serde_json::to_vec_pretty(value).expect("plain data serialises");
+    v.push(b'\n');
+    v
+}
+
+fn save_checkpoint(
+    run: &RunPaths,
+    step: usize,
+    model: &DistanceNet,
+    optimizer: &burn::optim::ModuleOptimizer,
+) -> Result<(), TrainError> {
+    let dir = run.checkpoint(step);
+    std::fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
+    let weights = dir.join("model.safetensors");
+    model
+        .save_into(&mut SafetensorsStore::from_file(&weights).overwrite(true))
+        .map_err(|e| TrainError::Checkpoint {
+            path: weights.clone(),
+            message: e.to_string(),
+        })?;
+    // burn's own format as well: it keeps the parameter ids that the optimizer state is keyed by,
+    // so that a resumed run continues with its Adam moments (safetensors has no place for them).
+    let record = dir.join("model.bpk");
+    model.clone().save_file(&record).map_err(|e| TrainError::Checkpoint {
+        path: record.clone(),
+        message: e.to_string(),
+    })?;
+    let optim = dir.join("optimizer.bpk");
+    let bytes = optimizer.into_bytes().map_err(|e| TrainError::Checkpoint {
+        path: optim.clone(),
+        message: e.to_string(),
+    })?;
+    write_atomic(&optim, &bytes).map_err(|e| TrainError::io(&optim, e))?;
+    let latest = Latest {
+        step,
+        checkpoint: format!("checkpoints/step-{step:08}"),
+    };
+    write_atomic(&run.latest(), &json(&latest)).map_err(|e| TrainError::io(run.latest(), e))?;
+    // Keep the two newest checkpoints: the current one and its predecessor.
+    if let Ok(list) = std::fs::read_dir(run.root.join("checkpoints")) {
+        let mut dirs: Vec<PathBuf> = list.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        dirs.sort();
+        for old in dirs.iter().rev().skip(2) {
+            let _ = std::fs::remove_dir_all(old);
+        }
+    }
+    Ok(())
+}
+
+/// Loads the weights of a checkpoint into a freshly built model, refusing one of another
+/// architecture.
+pub fn load_weights(model: &mut DistanceNet, weights: &Path) -> Result<(), TrainError> {
+    if !weights.exists() {
+        return Err(TrainError::Checkpoint {
+            path: weights.to_owned(),
+            message: "no such checkpoint".into(),
+        });
+    }
+    let result = model
+        .load_from(&mut SafetensorsStore::from_file(weights))
+        .map_err(|e| TrainError::Checkpoint {
+            path: weights.to_owned(),
+            message: e.to_string(),
+        })?;
+    if !result.is_success() || !result.missing.is_empty() || !result.unused.is_empty() {
+        return Err(TrainError::Checkpoint {
+            path: weights.to_owned(),
+            message: format!("a checkpoint of another architecture (or another model config): {result}"),
+        });
+    }
+    Ok(())
+}
+
+/// The newest checkpoint of a run: (step, folder).
+pub fn latest_checkpoint(run: &Path) -> Result<(usize, PathBuf), TrainError> {
+    let paths = RunPaths::new(run);
+    let text = std::fs::read(paths.latest()).map_err(|_| TrainError::Checkpoint {
+        path: run.to_owned(),
+        message: "no checkpoint in this run folder (latest.json is missing); train first".into(),
+    })?;
+    let latest: Latest = serde_json::from_slice(&text).map_err(|e| TrainError::Checkpoint {
+        path: paths.latest(),
+        message: e.to_string(),
+    })?;
+    Ok((latest.step, run.join(latest.checkpoint)))
+}
+
+/// The training configuration a run was started with.
+pub fn run_config(run: &Path) -> Result<(PathBuf, TrainConfig), TrainError> {
+    let path = RunPaths::new(run).config();
+    let text = std::fs::read(&path).map_err(|e| TrainError::io(&path, e))?;
+    let rc: RunConfig = serde_json::from_slice(&text).map_err(|e| TrainError::Checkpoint {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    Ok((rc.data, rc.train))
+}
+
+pub struct TrainSummary {
+    pub steps: usize,
+    pub final_loss: f32,
+    pub seconds: f64,
+}
+
+/// Trains on the train split of `data` into the run folder `run`. With `resume`, continues the
+/// run from its newest checkpoint with its stored configuration; without, refuses a folder that
+/// already holds a run.
+pub fn train(
+    data: &Path,
+    run: &Path,
+    config: &TrainConfig,
+    resume: bool,
+    device: &Device,
+) -> Result<TrainSummary, TrainError> {
+    let paths = RunPaths::new(run);
+    let (config, start) = if resume && paths.latest().exists() {
+        let (_, stored) = run_config(run)?;
+        let (step, _) = latest_checkpoint(run)?;
+        (
+            TrainConfig {
+                steps: config.steps.max(stored.steps),
+                ..stored
+            },
+            step,
+        )
+    } else {
+        if paths.latest().exists() {
+            return Err(TrainError::Config(format!(
+                "{} already holds a run; pass --resume to continue it, or choose another folder",
+                run.display()
+            )));
+        }
+        (config.clone(), 0)
+    };
+    config.validate()?;
+    std::fs::create_dir_all(run).map_err(|e| TrainError::io(run, e))?;
+    write_atomic(
+        &paths.config(),
+        &json(&RunConfig {
+            data: data.to_owned(),
+            train: config.clone(),
+        }),
+    )
+    .map_err(|e| TrainError::io(paths.config(), e))?;
+
+    let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
+    let entries = dataset.select(&Filter::split(Split::Train));
+    if entries.is_empty() {
+        return Err(TrainError::Data(format!(
+            "{}: no images in the train split",
+            data.display()
+        )));
+    }
+    let items = load_items(&dataset, &entries, config.width, config.height)?;
+
+    let device = device.clone().autodiff();
+    // burn's CPU backend keeps one global generator: the initial weights are reproducible as long
+    // as nothing else in the process draws from it while the model is built.
+    device.seed(config.seed);
+    let mut model = config.model.init(&device);
+    let mut optimizer = AdamConfig::new().init();
+    if start > 0 {
+        let dir = run.join(format!("checkpoints/step-{start:08}"));
+        let record = dir.join("model.bpk");
+        model = model.try_load_file(&record).map_err(|e| TrainError::Checkpoint {
+            path: record.clone(),
+            message: e.to_string(),
+        })?;
+        let optim = dir.join("optimizer.bpk");
+        let bytes = std::fs::read(&optim).map_err(|e| TrainError::io(&optim, e))?;
+        optimizer = optimizer
+            .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+            .map_err(|e| TrainError::Checkpoint {
+                path: optim.clone(),
+                message: e.to_string(),
+            })?;
+        truncate_log(&paths.metrics(), start)?;
+    }
+
+    let bar = ProgressBar::new(config.steps as u64).with_position(start as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}]")
+            .expect("a valid template"),
+    );
+    let started = Instant::now();
+    let mut final_loss = f32::NAN;
+    let mut window = Instant::now();
+    let mut log = Vec::new();
+    for step in start..config.steps {
+        let picked: Vec<&Item> = batch_indices(config.seed, step, config.batch_size, items.len())
+            .into_iter()
+            .map(|i| &items[i])
+            .collect();
+        let b = batch(&picked, &device);
+        let pred = model.forward(b.image, b.ct);
+        let loss = log_l1(pred, b.distance, b.valid);
+        let value = loss
+            .clone()
+            .into_data()
+            .try_to_vec::<f32>()
+            .map_err(|e| TrainError::Data(format!("{e:?}")))?[0];
+        if !value.is_finite() {
+            return Err(TrainError::Data(format!("the loss became {value} at step {step}")));
+        }
+        final_loss = value;
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        model = optimizer.step(config.learning_rate_at(step), model, grads);
+        let done = step + 1;
+        if done % config.log_every == 0 || done == config.steps {
+            let per_s = (config.log_every * config.batch_size) as f64 / window.elapsed().as_secs_f64();
+            window = Instant::now();
+            bar.set_message(format!("loss {value:.4}  {per_s:.1} img/s"));
+            log.push(serde_json::json!({"step": done, "loss": value, "lr": config.learning_rate_at(step), "images_per_s": per_s}));
+        }
+        if done % config.checkpoint_every == 0 || done == config.steps {
+            append_log(&paths.metrics(), &log)?;
+            log.clear();
+            save_checkpoint(&paths, done, &model, &optimizer)?;
+        }
+        bar.set_position(done as u64);
+    }
+    bar.finish();
+    Ok(TrainSummary {
+        steps: config.steps,
+        final_loss,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+fn append_log(path: &Path, lines: &[serde_json::Value]) -> Result<(), TrainError> {
+    let mut text = std::fs::read_to_string(path).unwrap_or_default();
+    for l in lines {
+        text.push_str(&l.to_string());
+        text.push('\n');
+    }
+    write_atomic(path, text.as_bytes()).map_err(|e| TrainError::io(path, e))
+}
+
+/// Drops log lines past the checkpoint a resumed run continues from.
+fn truncate_log(path: &Path, step: usize) -> Result<(), TrainError> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let kept: String = text
+        .lines()
+        .filter(|l| {
+            serde_json::from_str::<serde_json::Value>(l)
+                .ok()
+                .and_then(|v| v["step"].as_u64())
+                .is_some_and(|s| s as usize <= step)
+        })
+        .flat_map(|l| [l, "\n"])
+        .collect();
+    write_atomic(path, kept.as_bytes()).map_err(|e| TrainError::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn data_order_is_a_seeded_sequence_of_permutations() {
+        let n = 10;
+        let epoch0: Vec<usize> = (0..5).flat_map(|s| batch_indices(3, s, 2, n)).collect();
+        let mut sorted = epoch0.clone();
+        sorted.sort();
+        assert_eq!(sorted, (0..10).collect::<Vec<_>>(), "one epoch visits every image once");
+        assert_eq!(batch_indices(3, 7, 2, n), batch_indices(3, 7, 2, n));
+        assert_ne!(
+            epoch0,
+            (0..5).flat_map(|s| batch_indices(4, s, 2, n)).collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn schedule_drops_once() {
+        let c = TrainConfig {
+            steps: 100,
+            ..Default::default()
+        };
+        assert_eq!(c.learning_rate_at(69), 4e-4);
+        assert_eq!(c.learning_rate_at(70), 1e-5);
+    }
+}
