@@ -127,6 +127,14 @@ fn pose_looking(position: DVec3, yaw: f64, pitch_down: f64, roll: f64) -> Pose {
     Pose::new(rotation, position)
 }
 
+fn render_one(r: &mut Renderer, gpu_scene: &GpuScene, scene: &Scene, camera: &Camera, pose: Pose) -> Frame {
+    let view = View {
+        camera,
+        camera_to_world: pose,
+    };
+    r.render(gpu_scene, scene, 0.0, &[view]).unwrap().remove(0)
+}
+
 fn world_ray(camera: &Camera, pose: &Pose, u: u32, v: u32) -> Option<DVec3> {
     camera
         .unproject(DVec2::new(u as f64, v as f64))
@@ -164,17 +172,7 @@ fn inside_a_polyhedron_every_pixel_matches_the_cpu_ray_cast() {
     assert_eq!(face_count(&five), 5);
     for (name, camera) in [("woodscape", five), ("stereographic 6 faces", wide)] {
         let pose = pose_looking(DVec3::new(0.7, -0.4, 0.3), 0.4, 0.3, 0.1);
-        let frame = &r
-            .render(
-                &gpu_scene,
-                &scene,
-                0.0,
-                &[View {
-                    camera: &camera,
-                    camera_to_world: pose,
-                }],
-            )
-            .unwrap()[0];
+        let frame = &render_one(&mut r, &gpu_scene, &scene, &camera, pose);
         let (mut checked, mut worst) = (0, 0.0f64);
         for v in 0..frame.height {
             for u in 0..frame.width {
@@ -219,17 +217,7 @@ fn ground_plane_is_seen_at_h_over_cos_for_every_model_and_pitch() {
     for (name, camera) in lenses(256, 194) {
         for pitch_deg in [0.0f64, 23.0, 60.0, 90.0] {
             let pose = pose_looking(DVec3::new(3.3, -1.2, h), 0.7, pitch_deg.to_radians(), 0.05);
-            let frame = &r
-                .render(
-                    &gpu_scene,
-                    &scene,
-                    0.0,
-                    &[View {
-                        camera: &camera,
-                        camera_to_world: pose,
-                    }],
-                )
-                .unwrap()[0];
+            let frame = &render_one(&mut r, &gpu_scene, &scene, &camera, pose);
             let mut errors = Vec::new();
             for v in 0..frame.height {
                 for u in 0..frame.width {
@@ -333,17 +321,7 @@ fn boxes_have_the_class_and_instance_of_a_cpu_ray_cast() {
         .resized(320, 242)
         .unwrap();
     let pose = pose_looking(DVec3::new(0.0, 0.0, 1.0), 0.1, 0.35, 0.0);
-    let frame = &r
-        .render(
-            &gpu_scene,
-            &scene,
-            0.0,
-            &[View {
-                camera: &camera,
-                camera_to_world: pose,
-            }],
-        )
-        .unwrap()[0];
+    let frame = &render_one(&mut r, &gpu_scene, &scene, &camera, pose);
     let (mut total, mut wrong) = (0usize, 0usize);
     let mut seen = std::collections::BTreeSet::new();
     for v in 0..frame.height {
@@ -439,17 +417,7 @@ fn unshaded_texture_shows_its_value_at_the_exact_hit_uv() {
         .resized(256, 194)
         .unwrap();
     let pose = pose_looking(DVec3::new(0.2, 0.1, 2.5), 0.0, PI / 2.0, 0.0);
-    let frame = &r
-        .render(
-            &gpu_scene,
-            &scene,
-            0.0,
-            &[View {
-                camera: &camera,
-                camera_to_world: pose,
-            }],
-        )
-        .unwrap()[0];
+    let frame = &render_one(&mut r, &gpu_scene, &scene, &camera, pose);
     let (mut checked, mut worst) = (0, 0.0f64);
     for v in 0..frame.height {
         for u in 0..frame.width {
@@ -501,17 +469,7 @@ fn anti_aliasing_blends_only_across_edges() {
         .resized(256, 194)
         .unwrap();
     let pose = pose_looking(DVec3::new(0.0, 0.0, 2.0), 0.0, PI / 2.0, 0.0);
-    let frame = &r
-        .render(
-            &gpu_scene,
-            &scene,
-            0.0,
-            &[View {
-                camera: &camera,
-                camera_to_world: pose,
-            }],
-        )
-        .unwrap()[0];
+    let frame = &render_one(&mut r, &gpu_scene, &scene, &camera, pose);
     let (mut interior, mut blended) = (0, 0);
     for v in 1..frame.height - 1 {
         for u in 1..frame.width - 1 {
