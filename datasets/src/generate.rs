@@ -334,6 +334,7 @@ fn vehicle_data(scene: &Scene, seq: &SequencePlan, frame: u64, t: f64) -> Vehicl
         ego_pose: Some(PoseJson::from_pose(&trajectory.pose_at(t))),
         sequence: Some(seq.index),
         frame: Some(frame),
+        ego_body_instance: scene.ego_body().map(|b| scene.instances[b].id),
     }
 }
 

@@ -147,6 +147,8 @@ pub struct EgoMotion {
     pub vehicle_pose: Option<Pose>,
     pub previous: Option<NeighbourMotion>,
     pub next: Option<NeighbourMotion>,
+    /// The ego body's id in the instance map (svdist datasets).
+    pub body_instance: Option<u16>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -430,6 +432,7 @@ impl Dataset {
             vehicle_pose: here.ego_pose.map(|p| p.pose()),
             previous,
             next,
+            body_instance: here.ego_body_instance,
         }))
     }
 }

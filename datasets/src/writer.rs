@@ -207,6 +207,10 @@ pub struct VehicleData {
     pub sequence: Option<usize>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frame: Option<u64>,
+    /// The id that the ego car's body has in `instance_annotations` (svdist), so that a
+    /// self-supervised trainer can mask the own car exactly, as a real rig's hand-drawn mask does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ego_body_instance: Option<u16>,
 }
 
 impl VehicleData {
@@ -251,6 +255,12 @@ impl VehicleData {
             ego_pose,
             sequence: obj.get("sequence").and_then(|v| v.as_u64()).map(|v| v as usize),
             frame: obj.get("frame").and_then(|v| v.as_u64()),
+            ego_body_instance: match obj.get("ego_body_instance") {
+                None => None,
+                Some(v) => Some(v.as_u64().and_then(|id| u16::try_from(id).ok()).ok_or_else(|| {
+                    DatasetError::corrupt(path, format!("field `ego_body_instance`: must be a 16-bit id, got {v}"))
+                })?),
+            },
         })
     }
 }

@@ -393,3 +393,40 @@ fn damaged_files_are_named_and_a_rerun_repairs_them() {
     let e = generate(&other, &GenerateOptions::new(root)).unwrap_err().to_string();
     assert!(e.contains("manifest is damaged"), "{e}");
 }
+
+/// The own car's instance id in the vehicle data marks exactly the body: every such pixel is
+/// void and within a car's length of the camera, and the body is seen by the rig.
+#[test]
+fn ego_body_instance_marks_the_own_car() {
+    let ds = Dataset::open(tiny()).unwrap();
+    let options = LoadOptions {
+        neighbours: false,
+        semantics: true,
+        distance: true,
+        instances: true,
+        ..Default::default()
+    };
+    let mut body_pixels = 0;
+    for e in ds.select(&Filter::default()) {
+        let s = ds.load(e, &options).unwrap();
+        let id = s
+            .ego
+            .as_ref()
+            .and_then(|g| g.body_instance)
+            .expect("svdist writes the body's id");
+        let (instances, classes, distance) = (s.instances.unwrap(), s.semantics.unwrap(), s.distance.unwrap());
+        for (i, &inst) in instances.data.iter().enumerate() {
+            if inst == id {
+                body_pixels += 1;
+                assert_eq!(classes.data[i], 0, "{}: the body is void", e.name);
+                assert!(
+                    distance.valid[i] && distance.distance[i] < 5.0,
+                    "{}: body pixel {i} at {} m",
+                    e.name,
+                    distance.distance[i]
+                );
+            }
+        }
+    }
+    assert!(body_pixels > 1000, "the rig sees its own car: {body_pixels} pixels");
+}

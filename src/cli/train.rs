@@ -1,11 +1,98 @@
-//! `svdist train`, `svdist eval`, `svdist predict`: the supervised distance network.
+//! `svdist train`, `svdist eval`, `svdist predict`, `svdist experiment`: the distance network,
+//! supervised, self-supervised or both.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use burn::prelude::Device;
 use svdist_datasets::Split;
+use svdist_trainer::model::EncoderKind;
+use svdist_trainer::self_supervised::{Mode, PoseSource};
 use svdist_trainer::training::{TrainConfig, train};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModeArg {
+    Supervised,
+    SelfSupervised,
+    Hybrid,
+}
+
+impl From<ModeArg> for Mode {
+    fn from(m: ModeArg) -> Mode {
+        match m {
+            ModeArg::Supervised => Mode::Supervised,
+            ModeArg::SelfSupervised => Mode::SelfSupervised,
+            ModeArg::Hybrid => Mode::Hybrid,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PoseArg {
+    /// The ground-truth ego poses.
+    Gt,
+    /// The pose network, metric through the ego speed.
+    Net,
+}
+
+impl From<PoseArg> for PoseSource {
+    fn from(p: PoseArg) -> PoseSource {
+        match p {
+            PoseArg::Gt => PoseSource::Gt,
+            PoseArg::Net => PoseSource::Net,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EncoderArg {
+    Resnet,
+    San,
+}
+
+impl From<EncoderArg> for EncoderKind {
+    fn from(e: EncoderArg) -> EncoderKind {
+        match e {
+            EncoderArg::Resnet => EncoderKind::Resnet,
+            EncoderArg::San => EncoderKind::San,
+        }
+    }
+}
+
+/// The training flags `train` and `experiment` share.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct ObjectiveArgs {
+    /// What the distance network learns from.
+    #[arg(long, value_enum)]
+    pub mode: Option<ModeArg>,
+    /// Where the relative pose of self-supervised training comes from.
+    #[arg(long, value_enum)]
+    pub pose: Option<PoseArg>,
+    /// The multi-task network: a semantic decoder (WoodScape's ten classes) that guides the distance
+    /// decoder through pixel-adaptive convolutions, with Kendall's weighting and μ_t.
+    #[arg(long)]
+    pub semantic: bool,
+    #[arg(long, value_enum)]
+    pub encoder: Option<EncoderArg>,
+}
+
+impl ObjectiveArgs {
+    pub fn apply(&self, config: &mut TrainConfig) {
+        if let Some(m) = self.mode {
+            config.mode = m.into();
+        }
+        if let Some(p) = self.pose {
+            config.self_supervised.pose = p.into();
+        }
+        if self.semantic {
+            config.model.semantic = true;
+            config.model.guidance = true;
+        }
+        if let Some(e) = self.encoder {
+            config.model.encoder = e.into();
+        }
+    }
+}
 
 /// The device the network runs on: the CPU backend (flex) unless built with a GPU feature and asked.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -54,6 +141,8 @@ pub struct TrainArgs {
     pub seed: Option<u64>,
     #[arg(long)]
     pub base_channels: Option<usize>,
+    #[command(flatten)]
+    pub objective: ObjectiveArgs,
     /// Continue the run in --out from its newest checkpoint.
     #[arg(long)]
     pub resume: bool,
@@ -94,6 +183,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
     if let Some(c) = args.base_channels {
         config.model.base_channels = c;
     }
+    args.objective.apply(&mut config);
     let summary = train(&args.data, &args.out, &config, args.resume, &args.device.device())?;
     println!(
         "trained {} steps in {:.0} s; final loss {:.4}; run in {}",
@@ -217,6 +307,8 @@ pub struct GeneralisationArgs {
     pub steps: Option<usize>,
     #[arg(long)]
     pub seeds: Option<usize>,
+    #[command(flatten)]
+    pub objective: ObjectiveArgs,
     #[arg(long, value_enum, default_value = "cpu")]
     pub device: DeviceKind,
 }
@@ -235,6 +327,7 @@ pub fn run_experiment(command: &ExperimentCommand) -> Result<()> {
     if let Some(n) = args.seeds {
         settings.seeds = n;
     }
+    args.objective.apply(&mut settings.train);
     let options = ExperimentOptions {
         out: args.out.clone(),
         spread: args.spread.clone(),

@@ -1,8 +1,11 @@
 //! From the datasets reader to tensors: images normalised, ground truth, validity, and C_t at
-//! every scale the network needs, computed exactly from each sample's calibration.
+//! every scale the network needs, computed exactly from each sample's calibration; for
+//! self-supervised training also the neighbouring frames, the ego motion, semantic labels and
+//! the ego mask.
 
 use burn::prelude::*;
-use svdist_camera::{Camera, CameraName, CameraTensor};
+use svdist_camera::{Camera, CameraName, CameraTensor, Pose};
+use svdist_datasets::reader::NeighbourMotion;
 use svdist_datasets::{Dataset, Entry, LoadOptions, Sample};
 
 use crate::error::TrainError;
@@ -27,6 +30,44 @@ pub struct Item {
     pub valid: Vec<bool>,
     /// The calibration at the network's size.
     pub lens_model: Camera,
+    /// WoodScape class ids, when loaded.
+    pub semantics: Option<Vec<u8>>,
+    /// 1 where a pixel may count in the photometric loss: not the own car's body (the paper's
+    /// ego mask). None where the dataset does not say where the body is.
+    pub ego_mask: Option<Vec<bool>>,
+    /// Frames t − 1 and t + 1 of the same camera, when loaded.
+    pub previous: Option<Source>,
+    pub next: Option<Source>,
+}
+
+/// A source frame of view synthesis.
+#[derive(Clone, Debug)]
+pub struct Source {
+    /// `[3][h][w]`, normalised.
+    pub image: Vec<f32>,
+    /// Maps points of the target camera frame into the source's (from the ground-truth ego poses).
+    pub camera_to_source: Option<Pose>,
+    /// Metres the vehicle travelled between the frames, from the ego speeds and timestamps
+    /// alone (what a real car's odometry gives): ½(v_t + v_t')·|Δt|.
+    pub travelled: f64,
+}
+
+impl Source {
+    fn new(image: &svdist_datasets::reader::RgbImage, motion: Option<&NeighbourMotion>, speed_kmh: f64) -> Source {
+        Source {
+            image: normalise(&image.data, image.width, image.height),
+            camera_to_source: motion.and_then(|m| m.camera_to_neighbour),
+            travelled: motion.map_or(0.0, |m| 0.5 * (speed_kmh + m.speed_kmh) / 3.6 * m.dt.abs()),
+        }
+    }
+}
+
+/// What to read besides the image, C_t and (where the dataset has it) distance.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ItemOptions {
+    /// t − 1 and t + 1, with the ego motion.
+    pub neighbours: bool,
+    pub semantics: bool,
 }
 
 pub fn check_size(width: u32, height: u32) -> Result<(), TrainError> {
@@ -68,7 +109,24 @@ impl Item {
             Some(d) => (d.distance, d.valid),
             None => (vec![0.0; (w * h) as usize], vec![false; (w * h) as usize]),
         };
+        let body = sample.ego.as_ref().and_then(|e| e.body_instance);
+        let ego_mask = sample
+            .instances
+            .as_ref()
+            .zip(body)
+            .map(|(map, id)| map.data.iter().map(|&i| i != id).collect());
+        let speed = sample.ego.as_ref().map_or(0.0, |e| e.speed_kmh);
+        let motion = |next: bool| {
+            sample
+                .ego
+                .as_ref()
+                .and_then(|e| if next { e.next.as_ref() } else { e.previous.as_ref() })
+        };
         Ok(Item {
+            semantics: sample.semantics.map(|m| m.data),
+            ego_mask,
+            previous: sample.previous.as_ref().map(|i| Source::new(i, motion(false), speed)),
+            next: sample.next.as_ref().map(|i| Source::new(i, motion(true), speed)),
             name: sample.entry.name.clone(),
             camera: sample.entry.camera,
             lens: sample.entry.lens,
@@ -85,15 +143,28 @@ impl Item {
     }
 }
 
-/// Reads and resizes entries to the network's size (in parallel).
+/// Reads and resizes entries to the network's size (in parallel): image, C_t and distance.
 pub fn load_items(dataset: &Dataset, entries: &[&Entry], width: u32, height: u32) -> Result<Vec<Item>, TrainError> {
+    load_items_with(dataset, entries, width, height, ItemOptions::default())
+}
+
+/// [`load_items`], with neighbours and semantics as asked. Distance is read where the dataset
+/// has it (a real WoodScape layout has none).
+pub fn load_items_with(
+    dataset: &Dataset,
+    entries: &[&Entry],
+    width: u32,
+    height: u32,
+    what: ItemOptions,
+) -> Result<Vec<Item>, TrainError> {
     use rayon::prelude::*;
     let options = LoadOptions {
         size: Some((width, height)),
-        neighbours: false,
-        semantics: false,
-        distance: true,
-        instances: false,
+        neighbours: what.neighbours,
+        semantics: what.semantics,
+        distance: dataset.kind == svdist_datasets::DatasetKind::Svdist,
+        // The instance map is only needed to find the own car's body.
+        instances: what.neighbours && dataset.kind == svdist_datasets::DatasetKind::Svdist,
     };
     entries
         .par_iter()
@@ -129,4 +200,61 @@ pub fn batch(items: &[&Item], device: &Device) -> Batch {
         distance: stack(&|it| it.distance.clone(), 1, h, w),
         valid: stack(&|it| it.valid.iter().map(|&v| v as u8 as f32).collect(), 1, h, w),
     }
+}
+
+/// One source slot (t − 1 or t + 1) of a batch.
+pub struct SourceBatch {
+    /// `[b, 3, h, w]`, normalised; an item without this source repeats its target here.
+    pub image: Tensor<4>,
+    /// `[b, 1, 1, 1]`: 1 where the item has this source.
+    pub present: Tensor<4>,
+    /// T_{t→t'} from the ground-truth ego poses, when every item has it.
+    pub ground_truth: Option<(Tensor<3>, Tensor<2>)>,
+    /// Metres travelled (from speed and timestamps), `[b]`.
+    pub travelled: Tensor<1>,
+}
+
+/// The source slot `next` (t + 1) or not (t − 1) of a batch; None when no item has it.
+pub fn source_batch(items: &[&Item], next: bool, device: &Device) -> Option<SourceBatch> {
+    fn pick(it: &Item, next: bool) -> Option<&Source> {
+        if next { it.next.as_ref() } else { it.previous.as_ref() }
+    }
+    if items.iter().all(|it| pick(it, next).is_none()) {
+        return None;
+    }
+    let (w, h) = items[0].size();
+    let (w, h, b) = (w as usize, h as usize, items.len());
+    let image: Vec<f32> = items
+        .iter()
+        .flat_map(|it| pick(it, next).map_or(it.image.clone(), |s| s.image.clone()))
+        .collect();
+    let present: Vec<f32> = items.iter().map(|it| pick(it, next).is_some() as u8 as f32).collect();
+    let poses: Option<Vec<Pose>> = items
+        .iter()
+        .map(|it| pick(it, next).and_then(|s| s.camera_to_source))
+        .collect();
+    let travelled: Vec<f32> = items
+        .iter()
+        .map(|it| pick(it, next).map_or(0.0, |s| s.travelled as f32))
+        .collect();
+    Some(SourceBatch {
+        image: Tensor::from_data(TensorData::new(image, [b, 3, h, w]), device),
+        present: Tensor::from_data(TensorData::new(present, [b, 1, 1, 1]), device),
+        ground_truth: poses.map(|p| crate::view_synthesis::pose_tensors(&p, device)),
+        travelled: Tensor::from_data(TensorData::new(travelled, [b]), device),
+    })
+}
+
+/// The ego mask of a batch, `[b, 1, h, w]` (1 = may count; all ones where unknown).
+pub fn ego_mask(items: &[&Item], device: &Device) -> Tensor<4> {
+    let (w, h) = items[0].size();
+    let (w, h) = (w as usize, h as usize);
+    let data: Vec<f32> = items
+        .iter()
+        .flat_map(|it| match &it.ego_mask {
+            Some(m) => m.iter().map(|&v| v as u8 as f32).collect::<Vec<_>>(),
+            None => vec![1.0; w * h],
+        })
+        .collect();
+    Tensor::from_data(TensorData::new(data, [items.len(), 1, h, w]), device)
 }

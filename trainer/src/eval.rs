@@ -8,9 +8,9 @@ use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 use svdist_datasets::{Dataset, Filter, Split};
 
-use crate::data::{Item, batch, load_items};
+use crate::data::{Item, ItemOptions, batch, load_items_with};
 use crate::error::TrainError;
-use crate::metrics::{DistanceMetrics, FISHEYE_CAP, MetricAccumulator, PINHOLE_CAP};
+use crate::metrics::{DistanceMetrics, FISHEYE_CAP, IouAccumulator, MetricAccumulator, PINHOLE_CAP};
 use crate::model::DistanceNet;
 use crate::training::{TrainConfig, latest_checkpoint, load_weights, run_config};
 
@@ -40,22 +40,42 @@ pub struct EvalReport {
     pub median_scaling: bool,
     pub overall: DistanceMetrics,
     pub per_camera: BTreeMap<String, DistanceMetrics>,
+    /// Semantic mIoU, for a network with the semantic decoder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub miou: Option<f64>,
 }
 
 /// Predicted distance for items, in batches, on `device`.
 pub fn predict_items(model: &DistanceNet, items: &[&Item], batch_size: usize, device: &Device) -> Vec<Vec<f32>> {
-    let mut out = Vec::with_capacity(items.len());
+    predict_all(model, items, batch_size, device).0
+}
+
+/// Predicted distance and, for a network with the semantic decoder, class maps.
+pub fn predict_all(
+    model: &DistanceNet,
+    items: &[&Item],
+    batch_size: usize,
+    device: &Device,
+) -> (Vec<Vec<f32>>, Option<Vec<Vec<u8>>>) {
+    let mut distance = Vec::with_capacity(items.len());
+    let mut classes: Option<Vec<Vec<u8>>> = model.has_semantics().then(Vec::new);
     for chunk in items.chunks(batch_size.max(1)) {
         let b = batch(chunk, device);
-        let pred = model
-            .forward(b.image, b.ct)
-            .into_data()
-            .try_to_vec::<f32>()
-            .expect("f32 output");
+        let out = model.forward_all(b.image, b.ct);
+        let pred = out.distance.into_data().try_to_vec::<f32>().expect("f32 output");
         let per = pred.len() / chunk.len();
-        out.extend(pred.chunks(per).map(<[f32]>::to_vec));
+        distance.extend(pred.chunks(per).map(<[f32]>::to_vec));
+        if let (Some(all), Some(logits)) = (classes.as_mut(), out.semantic) {
+            let ids = logits
+                .argmax(1)
+                .into_data()
+                .convert::<i64>()
+                .try_to_vec::<i64>()
+                .expect("class ids");
+            all.extend(ids.chunks(per).map(|c| c.iter().map(|&i| i as u8).collect()));
+        }
     }
-    out
+    (distance, classes)
 }
 
 pub fn evaluate(
@@ -75,9 +95,22 @@ pub fn evaluate(
             split.as_str()
         )));
     }
-    let items = load_items(&dataset, &entries, config.width, config.height)?;
+    let semantics = model.has_semantics() && dataset.kind == svdist_datasets::DatasetKind::Svdist;
+    let what = ItemOptions {
+        neighbours: false,
+        semantics,
+    };
+    let items = load_items_with(&dataset, &entries, config.width, config.height, what)?;
     let refs: Vec<&Item> = items.iter().collect();
-    let preds = predict_items(&model, &refs, config.batch_size, device);
+    let (preds, classes) = predict_all(&model, &refs, config.batch_size, device);
+    let mut iou = IouAccumulator::default();
+    if let Some(classes) = &classes {
+        for (item, pred) in items.iter().zip(classes) {
+            if let Some(gt) = &item.semantics {
+                iou.add(pred, gt);
+            }
+        }
+    }
     let mut overall = MetricAccumulator::default();
     let mut per_camera: BTreeMap<String, MetricAccumulator> = BTreeMap::new();
     for (item, pred) in items.iter().zip(&preds) {
@@ -96,6 +129,7 @@ pub fn evaluate(
         median_scaling,
         overall: overall.finish(),
         per_camera: per_camera.into_iter().map(|(k, v)| (k, v.finish())).collect(),
+        miou: iou.miou(),
     })
 }
 
@@ -116,6 +150,9 @@ impl EvalReport {
             s.push_str(&row(name, m));
         }
         s.push_str(&row("all", &self.overall));
+        if let Some(m) = self.miou {
+            s.push_str(&format!("\nsemantic mIoU: {m:.3}\n"));
+        }
         s
     }
 }

@@ -15,6 +15,7 @@ use crate::error::TrainError;
 use crate::eval::{EvalReport, evaluate, load_model, predict_items};
 use crate::metrics::DistanceMetrics;
 use crate::model::ModelConfig;
+use crate::self_supervised::Mode;
 use crate::training::{TrainConfig, latest_checkpoint, train};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -131,14 +132,22 @@ pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> Resul
             data
         }
     };
-    // cells[(variant, split, camera or "all")]
-    let mut cells: BTreeMap<(usize, usize, String), Cell> = BTreeMap::new();
+    let tag = tag(options);
+    // A self-supervised network's scale is only as good as its pose's: report it as it comes
+    // (metric from the ego speed or poses) and median-scaled, as the literature does.
+    let scalings: &[bool] = if s.train.mode == Mode::Supervised {
+        &[false]
+    } else {
+        &[false, true]
+    };
+    // cells[(scaling, variant, split, camera or "all")]
+    let mut cells: BTreeMap<(usize, usize, usize, String), Cell> = BTreeMap::new();
     let mut last_runs = Vec::new();
     for seed in 0..s.seeds as u64 {
         for (v, (name, camera_tensor)) in VARIANTS.iter().enumerate() {
             let run = options
                 .out
-                .join(format!("runs-{}", options.spread))
+                .join(format!("runs-{tag}"))
                 .join(format!("seed{seed}"))
                 .join(name.replace(' ', "_"));
             let mut config = s.train.clone();
@@ -151,15 +160,22 @@ pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> Resul
                 eprintln!("training {name}, seed {seed} → {}", run.display());
                 train(&data, &run, &config, run.join("latest.json").exists(), device)?;
             }
-            for (k, (_, split)) in SPLITS.iter().enumerate() {
-                let report: EvalReport = evaluate(&run, &data, *split, false, device)?;
-                let json = serde_json::to_vec_pretty(&report).expect("plain data");
-                let path = run.join(format!("eval-{}.json", split.as_str()));
-                write_atomic(&path, &json).map_err(|e| TrainError::io(&path, e))?;
-                for (cam, m) in &report.per_camera {
-                    cells.entry((v, k, cam.clone())).or_default().runs.push(*m);
+            for (q, &median) in scalings.iter().enumerate() {
+                for (k, (_, split)) in SPLITS.iter().enumerate() {
+                    let report: EvalReport = evaluate(&run, &data, *split, median, device)?;
+                    let json = serde_json::to_vec_pretty(&report).expect("plain data");
+                    let suffix = if median { "-median" } else { "" };
+                    let path = run.join(format!("eval-{}{suffix}.json", split.as_str()));
+                    write_atomic(&path, &json).map_err(|e| TrainError::io(&path, e))?;
+                    for (cam, m) in &report.per_camera {
+                        cells.entry((q, v, k, cam.clone())).or_default().runs.push(*m);
+                    }
+                    cells
+                        .entry((q, v, k, "all".into()))
+                        .or_default()
+                        .runs
+                        .push(report.overall);
                 }
-                cells.entry((v, k, "all".into())).or_default().runs.push(report.overall);
             }
             if seed == 0 {
                 last_runs.push(run);
@@ -167,13 +183,23 @@ pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> Resul
         }
     }
     let seconds = started.elapsed().as_secs_f64();
-    let markdown = table(&cells, options, &data, seconds);
-    let report_path = options.out.join(format!("report-{}.md", options.spread));
+    let mut markdown = header(options, &data, seconds);
+    for (q, &median) in scalings.iter().enumerate() {
+        if scalings.len() > 1 {
+            markdown.push_str(if median {
+                "\n## Median-scaled (each prediction × median(gt)/median(pred))\n\n"
+            } else {
+                "\n## Metric (scale from the ego motion, no median scaling)\n\n"
+            });
+        }
+        markdown.push_str(&table(&cells, q));
+    }
+    let report_path = options.out.join(format!("report-{tag}.md"));
     write_atomic(&report_path, markdown.as_bytes()).map_err(|e| TrainError::io(&report_path, e))?;
     samples(
         &data,
         &last_runs,
-        &options.out.join(format!("samples-{}.png", options.spread)),
+        &options.out.join(format!("samples-{tag}.png")),
         device,
     )?;
     Ok(ExperimentReport {
@@ -183,28 +209,47 @@ pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> Resul
     })
 }
 
-fn table(
-    cells: &BTreeMap<(usize, usize, String), Cell>,
-    options: &ExperimentOptions,
-    data: &Path,
-    seconds: f64,
-) -> String {
+/// Names the runs and the report: the spread, and the mode where it is not supervised (so that
+/// the supervised experiment's files keep their names).
+fn tag(options: &ExperimentOptions) -> String {
+    match options.settings.train.mode {
+        Mode::Supervised => options.spread.clone(),
+        Mode::SelfSupervised => format!("{}-self-supervised", options.spread),
+        Mode::Hybrid => format!("{}-hybrid", options.spread),
+    }
+}
+
+fn header(options: &ExperimentOptions, data: &Path, seconds: f64) -> String {
     let s = &options.settings;
-    let mut md = format!(
-        "# Camera generalisation: spread `{}`\n\nDataset `{}`; {} seed(s); {} steps of batch {} at {}×{}; \
+    let t = &s.train;
+    let mode = serde_json::to_value(t.mode).expect("plain data");
+    let mut objective = format!("mode `{}`", mode.as_str().unwrap_or("?"));
+    if t.mode != Mode::Supervised {
+        let pose = serde_json::to_value(t.self_supervised.pose).expect("plain data");
+        objective.push_str(&format!(", pose `{}`", pose.as_str().unwrap_or("?")));
+    }
+    if t.model.semantic {
+        objective.push_str(", semantic decoder with PAC guidance");
+    }
+    format!(
+        "# Camera generalisation: spread `{}`, {objective}\n\nDataset `{}`; {} seed(s); {} steps of batch {} at {}×{}; \
          model base_channels {}, blocks {:?}. Mean ± spread (population s.d.) over seeds; distances capped at 40 m. \
          Wall time {:.0} s.\n\n",
         options.spread,
         data.display(),
         s.seeds,
-        s.train.steps,
-        s.train.batch_size,
-        s.train.width,
-        s.train.height,
-        s.train.model.base_channels,
-        s.train.model.blocks,
+        t.steps,
+        t.batch_size,
+        t.width,
+        t.height,
+        t.model.base_channels,
+        t.model.blocks,
         seconds
-    );
+    )
+}
+
+fn table(cells: &BTreeMap<(usize, usize, usize, String), Cell>, q: usize) -> String {
+    let mut md = String::new();
     md.push_str(
         "| camera | C_t | lenses | Abs Rel ↓ | Sq Rel ↓ | RMSE ↓ | RMSE log ↓ | δ<1.25 ↑ | δ<1.25² ↑ | δ<1.25³ ↑ |\n",
     );
@@ -226,7 +271,7 @@ fn table(
     for cam in &cams {
         for (k, (split_name, _)) in SPLITS.iter().enumerate() {
             for (v, (variant, _)) in VARIANTS.iter().enumerate() {
-                let Some(cell) = cells.get(&(v, k, cam.clone())) else {
+                let Some(cell) = cells.get(&(q, v, k, cam.clone())) else {
                     continue;
                 };
                 let values: Vec<String> = getters

@@ -52,6 +52,10 @@ pub fn predict(run: &Path, image: &Path, calibration: &Path, device: &Device) ->
         distance: vec![0.0; n],
         valid: vec![false; n],
         lens_model: camera,
+        semantics: None,
+        ego_mask: None,
+        previous: None,
+        next: None,
     };
     let b = batch(&[&item], device);
     let d = model.forward(b.image, b.ct);

@@ -2,13 +2,22 @@
 //! geometry tensor C_t, its supervised training on exact ground truth, and evaluation.
 
 pub mod data;
+pub mod decoder;
+pub mod dynamic_mask;
+pub mod encoder;
 pub mod error;
 pub mod eval;
 pub mod experiment;
 pub mod inference;
-pub mod loss;
+pub mod losses;
 pub mod metrics;
 pub mod model;
+pub mod pac;
+pub mod pose;
+pub mod projection;
+pub mod san;
+pub mod self_supervised;
 pub mod training;
+pub mod view_synthesis;
 
 pub use error::TrainError;

@@ -129,6 +129,44 @@ impl MetricAccumulator {
     }
 }
 
+/// Semantic segmentation's mean intersection over union, over the classes that occur in the
+/// ground truth or the prediction of the evaluated images (a class absent from both has no IoU).
+#[derive(Clone, Debug, Default)]
+pub struct IouAccumulator {
+    intersection: Vec<u64>,
+    union: Vec<u64>,
+}
+
+impl IouAccumulator {
+    pub fn add(&mut self, pred: &[u8], gt: &[u8]) {
+        for (&p, &g) in pred.iter().zip(gt) {
+            let n = (p.max(g) as usize) + 1;
+            if self.union.len() < n {
+                self.union.resize(n, 0);
+                self.intersection.resize(n, 0);
+            }
+            if p == g {
+                self.intersection[p as usize] += 1;
+                self.union[p as usize] += 1;
+            } else {
+                self.union[p as usize] += 1;
+                self.union[g as usize] += 1;
+            }
+        }
+    }
+
+    pub fn miou(&self) -> Option<f64> {
+        let ious: Vec<f64> = self
+            .intersection
+            .iter()
+            .zip(&self.union)
+            .filter(|(_, u)| **u > 0)
+            .map(|(i, u)| *i as f64 / *u as f64)
+            .collect();
+        (!ious.is_empty()).then(|| ious.iter().sum::<f64>() / ious.len() as f64)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -190,5 +228,15 @@ mod tests {
         let m = acc.finish();
         assert_eq!(m.images, 2);
         assert!(close(m.abs_rel, 0.25));
+    }
+
+    #[test]
+    fn miou_on_a_hand_made_map() {
+        // Class 0: 1 of 2 pixels in the union; class 1: 1 of 2; class 2: 1 of 1.
+        let mut acc = IouAccumulator::default();
+        acc.add(&[0, 1, 1, 2], &[0, 0, 1, 2]);
+        let want = (1.0 / 2.0 + 1.0 / 2.0 + 1.0) / 3.0;
+        assert!(close(acc.miou().unwrap(), want), "{:?}", acc.miou());
+        assert_eq!(IouAccumulator::default().miou(), None);
     }
 }

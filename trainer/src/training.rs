@@ -1,6 +1,7 @@
-//! Supervised training on exact ground truth: Adam with the paper's step schedule scaled to the
-//! run length, a seeded data order that depends only on (seed, step) so that `--resume`
-//! continues exactly, checkpoints written atomically, and a JSON-lines metrics log.
+//! The training loop, for every mode ([`Mode`]: supervised on exact ground truth,
+//! self-supervised as the paper, or both): Adam with the paper's step schedule scaled to the run
+//! length, a seeded data order that depends only on (seed, step) so that `--resume` continues
+//! exactly, checkpoints written atomically, and a JSON-lines metrics log.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -15,15 +16,17 @@ use serde::{Deserialize, Serialize};
 use svdist_camera::write_atomic;
 use svdist_datasets::{Dataset, Filter, Split};
 
-use crate::data::{Item, batch, check_size, load_items};
+use crate::data::{Item, ItemOptions, batch, check_size, load_items_with};
 use crate::error::TrainError;
-use crate::loss::log_l1;
 use crate::model::{DistanceNet, ModelConfig};
+use crate::self_supervised::{Mode, SelfSupervisedConfig, StepContext, Trainable, step_loss};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
     pub model: ModelConfig,
+    pub mode: Mode,
+    pub self_supervised: SelfSupervisedConfig,
     pub steps: usize,
     pub batch_size: usize,
     /// The paper's 4·10⁻⁴, dropped to `final_learning_rate` after `drop_at` of the run
@@ -43,6 +46,8 @@ impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
             model: ModelConfig::new(),
+            mode: Mode::Supervised,
+            self_supervised: SelfSupervisedConfig::default(),
             steps: 2000,
             batch_size: 4,
             learning_rate: 4e-4,
@@ -69,8 +74,9 @@ impl TrainConfig {
         {
             return bad("learning rates must be positive and drop_at within [0, 1]".into());
         }
-        if self.model.base_channels == 0 {
-            return bad("model.base_channels must be positive".into());
+        self.model.check().map_err(TrainError::Config)?;
+        if self.mode != Mode::Supervised {
+            self.self_supervised.check().map_err(TrainError::Config)?;
         }
         Ok(())
     }
@@ -153,25 +159,37 @@ fn json<T: Serialize>(value: &T) -> Vec<u8> {
 fn save_checkpoint(
     run: &RunPaths,
     step: usize,
-    model: &DistanceNet,
+    trainable: &Trainable,
     optimizer: &burn::optim::ModuleOptimizer,
 ) -> Result<(), TrainError> {
     let dir = run.checkpoint(step);
     std::fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
-    let weights = dir.join("model.safetensors");
-    model
-        .save_into(&mut SafetensorsStore::from_file(&weights).overwrite(true))
+    let safetensors = |module: &dyn Fn(&mut SafetensorsStore) -> Result<(), String>, name: &str| {
+        let path = dir.join(name);
+        module(&mut SafetensorsStore::from_file(&path).overwrite(true))
+            .map_err(|message| TrainError::Checkpoint { path, message })
+    };
+    safetensors(
+        &|store| trainable.net.save_into(store).map_err(|e| e.to_string()),
+        "model.safetensors",
+    )?;
+    if let Some(pose) = &trainable.pose {
+        safetensors(
+            &|store| pose.save_into(store).map_err(|e| e.to_string()),
+            "pose.safetensors",
+        )?;
+    }
+    // burn's own format as well, of everything trained: it keeps the parameter ids that the
+    // optimizer state is keyed by, so that a resumed run continues with its Adam moments
+    // (safetensors has no place for them).
+    let record = dir.join("model.bpk");
+    trainable
+        .clone()
+        .save_file(&record)
         .map_err(|e| TrainError::Checkpoint {
-            path: weights.clone(),
+            path: record.clone(),
             message: e.to_string(),
         })?;
-    // burn's own format as well: it keeps the parameter ids that the optimizer state is keyed by,
-    // so that a resumed run continues with its Adam moments (safetensors has no place for them).
-    let record = dir.join("model.bpk");
-    model.clone().save_file(&record).map_err(|e| TrainError::Checkpoint {
-        path: record.clone(),
-        message: e.to_string(),
-    })?;
     let optim = dir.join("optimizer.bpk");
     let bytes = optimizer.into_bytes().map_err(|e| TrainError::Checkpoint {
         path: optim.clone(),
@@ -204,7 +222,7 @@ pub fn load_weights(model: &mut DistanceNet, weights: &Path) -> Result<(), Train
         });
     }
     let result = model
-        .load_from(&mut SafetensorsStore::from_file(weights))
+        .load_from(&mut legacy_names(SafetensorsStore::from_file(weights)))
         .map_err(|e| TrainError::Checkpoint {
             path: weights.to_owned(),
             message: e.to_string(),
@@ -216,6 +234,18 @@ pub fn load_weights(model: &mut DistanceNet, weights: &Path) -> Result<(), Train
         });
     }
     Ok(())
+}
+
+/// Reads weights written before the encoder and decoders became modules of their own (svdist
+/// 0.1's single-decoder network), whose names had no `encoder.` / `distance.` prefix. The
+/// patterns match only those old names.
+fn legacy_names(store: SafetensorsStore) -> SafetensorsStore {
+    store
+        .with_key_remapping(r"^stem\.", "encoder.Resnet.stem.")
+        .with_key_remapping(r"^stages\.", "encoder.Resnet.stages.")
+        .with_key_remapping(r"^decoder\.(\d+)\.up\.", "distance.blocks.$1.up.")
+        .with_key_remapping(r"^decoder\.(\d+)\.fuse\.", "distance.blocks.$1.fuse.Conv.")
+        .with_key_remapping(r"^head\.", "distance.head.")
 }
 
 /// The newest checkpoint of a run: (step, folder).
@@ -298,13 +328,41 @@ pub fn train(
             data.display()
         )));
     }
-    let items = load_items(&dataset, &entries, config.width, config.height)?;
+    if config.mode != Mode::SelfSupervised && dataset.kind != svdist_datasets::DatasetKind::Svdist {
+        return Err(TrainError::Data(format!(
+            "{}: a WoodScape layout has no distance ground truth; train it with --mode self-supervised",
+            data.display()
+        )));
+    }
+    let what = ItemOptions {
+        neighbours: config.mode != Mode::Supervised,
+        semantics: config.model.semantic,
+    };
+    let mut items = load_items_with(&dataset, &entries, config.width, config.height, what)?;
+    if config.mode != Mode::Supervised {
+        // View synthesis needs a neighbouring frame; WoodScape's release has a previous image for
+        // some images only.
+        let before = items.len();
+        items.retain(|it| it.previous.is_some() || it.next.is_some());
+        if items.is_empty() {
+            return Err(TrainError::Data(format!(
+                "{}: no train image has a previous or next frame, so there is nothing to synthesise views from",
+                data.display()
+            )));
+        }
+        if items.len() < before {
+            eprintln!(
+                "{} of {before} train images have no neighbouring frame and are left out",
+                before - items.len()
+            );
+        }
+    }
 
     let device = device.clone().autodiff();
     // burn's CPU backend keeps one global generator: the initial weights are reproducible as long
     // as nothing else in the process draws from it while the model is built.
     device.seed(config.seed);
-    let mut model = config.model.init(&device);
+    let mut model = Trainable::new(&config.model, config.mode, &config.self_supervised, &device);
     let mut optimizer = AdamConfig::new().init();
     if start > 0 {
         let dir = run.join(format!("checkpoints/step-{start:08}"));
@@ -339,13 +397,15 @@ pub fn train(
             .map(|i| &items[i])
             .collect();
         let b = batch(&picked, &device);
-        let pred = model.forward(b.image, b.ct);
-        let loss = log_l1(pred, b.distance, b.valid);
-        let value = loss
-            .clone()
-            .into_data()
-            .try_to_vec::<f32>()
-            .map_err(|e| TrainError::Data(format!("{e:?}")))?[0];
+        let context = StepContext {
+            mode: config.mode,
+            ss: &config.self_supervised,
+            seed: config.seed,
+            step,
+        };
+        let step_loss = step_loss(&model, &picked, b, &context, &device)?;
+        let loss = step_loss.total;
+        let value = scalar(loss.clone())?;
         if !value.is_finite() {
             return Err(TrainError::Data(format!("the loss became {value} at step {step}")));
         }
@@ -357,7 +417,11 @@ pub fn train(
             let per_s = (config.log_every * config.batch_size) as f64 / window.elapsed().as_secs_f64();
             window = Instant::now();
             bar.set_message(format!("loss {value:.4}  {per_s:.1} img/s"));
-            log.push(serde_json::json!({"step": done, "loss": value, "lr": config.learning_rate_at(step), "images_per_s": per_s}));
+            let mut line = serde_json::json!({"step": done, "loss": value, "lr": config.learning_rate_at(step), "images_per_s": per_s});
+            for (name, part) in &step_loss.parts {
+                line[*name] = serde_json::json!(scalar(part.clone())?);
+            }
+            log.push(line);
         }
         if done % config.checkpoint_every == 0 || done == config.steps {
             append_log(&paths.metrics(), &log)?;
@@ -372,6 +436,13 @@ pub fn train(
         final_loss,
         seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+fn scalar(t: Tensor<1>) -> Result<f32, TrainError> {
+    t.into_data()
+        .try_to_vec::<f32>()
+        .map_err(|e| TrainError::Data(format!("{e:?}")))
+        .map(|v| v[0])
 }
 
 fn append_log(path: &Path, lines: &[serde_json::Value]) -> Result<(), TrainError> {

@@ -4,7 +4,7 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use svdist_camera::{Camera, RadialPoly};
 use svdist_trainer::data::{Item, batch, camera_tensors};
-use svdist_trainer::loss::log_l1;
+use svdist_trainer::losses::log_l1;
 use svdist_trainer::model::{DistanceNet, ModelConfig};
 use svdist_trainer::training::load_weights;
 
@@ -30,6 +30,10 @@ fn item(lens: RadialPoly, seed: u32) -> Item {
         distance,
         valid: vec![true; n],
         lens_model: camera,
+        semantics: None,
+        ego_mask: None,
+        previous: None,
+        next: None,
     }
 }
 
