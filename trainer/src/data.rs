@@ -163,8 +163,8 @@ pub fn load_items_with(
         neighbours: what.neighbours,
         semantics: what.semantics,
         distance: dataset.kind == svdist_datasets::DatasetKind::Svdist,
-        // The instance map is only needed to find the own car's body.
-        instances: what.neighbours && dataset.kind == svdist_datasets::DatasetKind::Svdist,
+        // The instance map is only needed to find the own car's body (the ego mask).
+        instances: dataset.kind == svdist_datasets::DatasetKind::Svdist,
     };
     entries
         .par_iter()

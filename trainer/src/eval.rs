@@ -45,6 +45,17 @@ pub struct EvalReport {
     pub miou: Option<f64>,
 }
 
+/// The pixels the metrics count: valid ground truth that is not the own car's body. The body is
+/// not part of the scene (WoodScape's evaluations mask it too), a self-supervised network cannot
+/// learn it (the ego mask keeps it out of the photometric loss), and at well under a metre it
+/// would dominate Abs Rel.
+pub fn scene_pixels(item: &Item) -> Vec<bool> {
+    match &item.ego_mask {
+        Some(keep) => item.valid.iter().zip(keep).map(|(v, k)| *v && *k).collect(),
+        None => item.valid.clone(),
+    }
+}
+
 /// Predicted distance for items, in batches, on `device`.
 pub fn predict_items(model: &DistanceNet, items: &[&Item], batch_size: usize, device: &Device) -> Vec<Vec<f32>> {
     predict_all(model, items, batch_size, device).0
@@ -115,7 +126,7 @@ pub fn evaluate(
     let mut per_camera: BTreeMap<String, MetricAccumulator> = BTreeMap::new();
     for (item, pred) in items.iter().zip(&preds) {
         let mut acc = MetricAccumulator::default();
-        acc.add(pred, &item.distance, &item.valid, cap_for(item), median_scaling);
+        acc.add(pred, &item.distance, &scene_pixels(item), cap_for(item), median_scaling);
         overall.merge(&acc);
         per_camera
             .entry(item.camera.as_str().to_owned())
@@ -154,5 +165,37 @@ impl EvalReport {
             s.push_str(&format!("\nsemantic mIoU: {m:.3}\n"));
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use svdist_camera::{Camera, CameraName, RadialPoly};
+
+    #[test]
+    fn the_own_body_does_not_count() {
+        let camera = Camera::new(RadialPoly::WOODSCAPE_FRONT).unwrap().resized(4, 1).unwrap();
+        let item = Item {
+            name: "x".into(),
+            camera: CameraName::RV,
+            lens: None,
+            image: vec![0.0; 12],
+            ct: Default::default(),
+            // A body pixel at 0.5 m that a prediction of 5 m gets badly wrong.
+            distance: vec![5.0, 5.0, 0.5, 0.0],
+            valid: vec![true, true, true, false],
+            lens_model: camera,
+            semantics: None,
+            ego_mask: Some(vec![true, true, false, true]),
+            previous: None,
+            next: None,
+        };
+        assert_eq!(scene_pixels(&item), [true, true, false, false]);
+        let mut acc = MetricAccumulator::default();
+        acc.add(&[5.0; 4], &item.distance, &scene_pixels(&item), FISHEYE_CAP, false);
+        assert_eq!(acc.finish().abs_rel, 0.0);
+        let unmasked = Item { ego_mask: None, ..item };
+        assert_eq!(scene_pixels(&unmasked), unmasked.valid);
     }
 }

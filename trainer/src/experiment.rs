@@ -196,6 +196,11 @@ pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> Resul
     }
     let report_path = options.out.join(format!("report-{tag}.md"));
     write_atomic(&report_path, markdown.as_bytes()).map_err(|e| TrainError::io(&report_path, e))?;
+    chart(
+        &cells,
+        scalings.len() - 1,
+        &options.out.join(format!("chart-{tag}.png")),
+    )?;
     samples(
         &data,
         &last_runs,
@@ -293,6 +298,36 @@ fn table(cells: &BTreeMap<(usize, usize, usize, String), Cell>, q: usize) -> Str
         }
     }
     md
+}
+
+/// Abs Rel per camera and over all, as the table has it: with / without C_t side by side, seen
+/// lenses then unseen. `q` is the scaling charted; for self-supervised runs the median-scaled
+/// one, since their metric scale mostly measures the pose's scale, not the lens generalisation.
+fn chart(cells: &BTreeMap<(usize, usize, usize, String), Cell>, q: usize, path: &Path) -> Result<(), TrainError> {
+    let mut groups = Vec::new();
+    for cam in CameraName::ALL.iter().map(|c| c.as_str()).chain(["all"]) {
+        let mut bars = Vec::new();
+        for (k, (split, _)) in SPLITS.iter().enumerate() {
+            for (v, (variant, _)) in VARIANTS.iter().enumerate() {
+                // A missing cell (no images of that camera in a split) is a gap, not a zero.
+                let (mean, spread) = cells
+                    .get(&(q, v, k, cam.to_owned()))
+                    .map_or((f64::NAN, 0.0), |cell| cell.stat(|m| m.abs_rel));
+                let label = format!("{variant}, {split}");
+                bars.push(crate::chart::Bar { label, mean, spread });
+            }
+        }
+        groups.push(crate::chart::Group {
+            name: cam.to_owned(),
+            bars,
+        });
+    }
+    let title = if q > 0 {
+        "Abs Rel (median-scaled), lower is better"
+    } else {
+        "Abs Rel, lower is better"
+    };
+    crate::chart::bar_chart(title, "Abs Rel", &groups, path)
 }
 
 /// The first unseen-lens image of each camera: RGB, ground truth, and the prediction of each

@@ -1,6 +1,7 @@
 //! Distance networks on svdist datasets, with burn: the SVDistNet-style model with the camera
 //! geometry tensor C_t, its supervised training on exact ground truth, and evaluation.
 
+pub mod chart;
 pub mod data;
 pub mod decoder;
 pub mod dynamic_mask;
