@@ -238,8 +238,9 @@ fn header(options: &ExperimentOptions, data: &Path, seconds: f64) -> String {
     }
     format!(
         "# Camera generalisation: spread `{}`, {objective}\n\nDataset `{}`; {} seed(s); {} steps of batch {} at {}×{}; \
-         model base_channels {}, blocks {:?}. Mean ± spread (population s.d.) over seeds; distances capped at 40 m. \
-         Wall time {:.0} s.\n\n",
+         model base_channels {}, blocks {:?}. Mean ± spread (population s.d.) over seeds; distances capped at 40 m, \
+         the own car's body left out. This invocation took {:.0} s (runs already complete on disk are evaluated, \
+         not trained again; each run's `metrics.jsonl` has its training speed).\n\n",
         options.spread,
         data.display(),
         s.seeds,

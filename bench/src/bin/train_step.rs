@@ -1,0 +1,310 @@
+//! The trainer's supervised step on random data of the training shapes, timed as a whole and split
+//! into forward (network + loss + the loss read back, as the training loop does), backward
+//! (`loss.backward()` + `GradientsParams::from_grads`) and the Adam step; and `grid_sample_2d`
+//! forward + backward (bilinear, zeros padding, align_corners false) on autodiff. Medians after a
+//! warm-up, printed as JSON (and written with `--out`). With `--serve` it answers `step` / `grid`
+//! lines on stdin instead, which is how `bench/torch/compare.py` interleaves it with the PyTorch
+//! reference. Only the step is timed: the data are one random batch made once.
+//! Run: `RAYON_NUM_THREADS=2 cargo run --release -p svdist-bench --bin train_step -- --steps 10`.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use burn::tensor::Distribution;
+use burn::tensor::ops::{GridSampleOptions, GridSamplePaddingMode, InterpolateMode};
+use clap::{Parser, ValueEnum};
+use serde_json::json;
+use svdist_trainer::losses::supervised::log_l1;
+use svdist_trainer::model::{CT_CHANNELS, CameraTensors, DistanceNet, ModelConfig};
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum DeviceKind {
+    Cpu,
+    #[cfg(feature = "wgpu")]
+    Wgpu,
+    #[cfg(feature = "cuda")]
+    Cuda,
+}
+
+impl DeviceKind {
+    fn device(self) -> Device {
+        match self {
+            DeviceKind::Cpu => Device::flex(),
+            #[cfg(feature = "wgpu")]
+            DeviceKind::Wgpu => Device::wgpu(Default::default()),
+            #[cfg(feature = "cuda")]
+            DeviceKind::Cuda => Device::cuda(0),
+        }
+    }
+}
+
+#[derive(Parser)]
+struct Args {
+    /// Measured training steps (after the warm-up).
+    #[arg(long, default_value_t = 10)]
+    steps: usize,
+    #[arg(long, default_value_t = 2)]
+    warmup: usize,
+    #[arg(long, default_value_t = 4)]
+    batch: usize,
+    /// Network input, WxH (multiples of 32).
+    #[arg(long, default_value = "256x192")]
+    size: String,
+    #[arg(long, default_value_t = 16)]
+    base_channels: usize,
+    /// Blocks per encoder stage, e.g. 1,1,1,1.
+    #[arg(long, value_delimiter = ',', default_values_t = [1, 1, 1, 1])]
+    blocks: Vec<usize>,
+    /// Measured grid-sample forward+backward repetitions (0: skip).
+    #[arg(long, default_value_t = 20)]
+    grid_iters: usize,
+    /// Skip the training step (grid sample only).
+    #[arg(long)]
+    no_step: bool,
+    /// After the warm-up, answer `step` / `grid` / `quit` lines on stdin with one JSON line each
+    /// (bench/torch/compare.py interleaves single steps of burn and PyTorch this way).
+    #[arg(long)]
+    serve: bool,
+    #[arg(long, value_enum, default_value = "cpu")]
+    device: DeviceKind,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Also write the JSON report here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+fn sync(device: &Device) -> Result<()> {
+    device.sync().map_err(|e| anyhow::anyhow!("device sync: {e:?}"))
+}
+
+fn scalar(t: Tensor<1>) -> Result<f32> {
+    let v = t
+        .into_data()
+        .try_to_vec::<f32>()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    v.first().copied().context("an empty loss")
+}
+
+/// Process CPU time (user + system, all threads) in ms, from /proc/self/stat (Linux; USER_HZ is
+/// 100 there); NaN elsewhere.
+fn cpu_ms() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesised command name: state is field 3, utime 14, stime 15.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i - 3).and_then(|x| x.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    (ticks(14) + ticks(15)) * 10.0
+}
+
+/// One training step's times, ms.
+struct Step {
+    forward: f64,
+    backward: f64,
+    optimizer: f64,
+    total: f64,
+    cpu: f64,
+    loss: f32,
+}
+
+/// The supervised step of `svdist_trainer::training::train` on a fixed random batch, and a
+/// grid-sample forward + backward, ready to be timed one at a time.
+struct Bench {
+    device: Device,
+    model: Option<DistanceNet>,
+    optimizer: ModuleOptimizer,
+    params: usize,
+    image: Tensor<4>,
+    ct: CameraTensors,
+    distance: Tensor<4>,
+    valid: Tensor<4>,
+    grid_image: Tensor<4>,
+    grid: Tensor<4>,
+}
+
+impl Bench {
+    fn new(args: &Args, (w, h): (usize, usize), device: &Device) -> Result<Bench> {
+        let blocks: [usize; 4] = args
+            .blocks
+            .clone()
+            .try_into()
+            .map_err(|_| anyhow::anyhow!("--blocks takes four numbers"))?;
+        let config = ModelConfig::new()
+            .with_base_channels(args.base_channels)
+            .with_blocks(blocks);
+        config.check().map_err(anyhow::Error::msg)?;
+        device.seed(args.seed);
+        let model = config.init(device);
+        let b = args.batch;
+        let uniform =
+            |shape: [usize; 4], lo: f64, hi: f64| Tensor::<4>::random(shape, Distribution::Uniform(lo, hi), device);
+        Ok(Bench {
+            device: device.clone(),
+            params: model.num_params(),
+            model: Some(model),
+            optimizer: AdamConfig::new().init(),
+            image: Tensor::random([b, 3, h, w], Distribution::Normal(0.0, 1.0), device),
+            ct: std::array::from_fn(|k| uniform([b, CT_CHANNELS, h >> k, w >> k], -1.0, 1.0)),
+            distance: uniform([b, 1, h, w], 0.5, 40.0),
+            valid: uniform([b, 1, h, w], 0.0, 1.0).lower_elem(0.9).float(),
+            grid_image: uniform([b, 3, h, w], 0.0, 1.0),
+            // Some samples land outside [-1, 1], where zeros padding applies.
+            grid: uniform([b, h, w, 2], -1.1, 1.1),
+        })
+    }
+
+    /// Forward (network, loss, the loss read back as the training loop does), backward
+    /// (`loss.backward()` and `GradientsParams::from_grads`), Adam step.
+    fn step(&mut self) -> Result<Step> {
+        let model = self.model.take().context("no model")?;
+        sync(&self.device)?;
+        let (c0, t0) = (cpu_ms(), Instant::now());
+        let pred = model.forward(self.image.clone(), self.ct.clone());
+        let loss = log_l1(pred, self.distance.clone(), self.valid.clone());
+        let value = scalar(loss.clone())?;
+        let t1 = Instant::now();
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        sync(&self.device)?;
+        let t2 = Instant::now();
+        self.model = Some(self.optimizer.step(4e-4, model, grads));
+        sync(&self.device)?;
+        let (c3, t3) = (cpu_ms(), Instant::now());
+        if !value.is_finite() {
+            bail!("the loss became {value}");
+        }
+        Ok(Step {
+            forward: ms(t1 - t0),
+            backward: ms(t2 - t1),
+            optimizer: ms(t3 - t2),
+            total: ms(t3 - t0),
+            cpu: c3 - c0,
+            loss: value,
+        })
+    }
+
+    /// `grid_sample_2d` forward + backward on `[b, 3, h, w]` sampled at a `[b, h, w, 2]` grid that
+    /// requires grad (as view synthesis's grid does, through the predicted distance); the image
+    /// does not (it is data). Returns (wall ms, CPU ms).
+    fn grid_sample(&self) -> Result<(f64, f64)> {
+        let options = GridSampleOptions::new(InterpolateMode::Bilinear)
+            .with_padding_mode(GridSamplePaddingMode::Zeros)
+            .with_align_corners(false);
+        let grid = self.grid.clone().require_grad();
+        sync(&self.device)?;
+        let (c0, t0) = (cpu_ms(), Instant::now());
+        let out = self.grid_image.clone().grid_sample_2d(grid.clone(), options);
+        let grads = out.sum().backward();
+        let g = grid.grad(&grads).context("the grid has no gradient")?;
+        // Read one value back, so that lazy backends have finished.
+        let _ = g.slice([0..1, 0..1, 0..1, 0..1]).into_data();
+        Ok((ms(t0.elapsed()), cpu_ms() - c0))
+    }
+}
+
+fn step_json(s: &Step) -> serde_json::Value {
+    json!({"step_ms": s.total, "forward_ms": s.forward, "backward_ms": s.backward, "optimizer_ms": s.optimizer,
+           "cpu_ms": s.cpu, "loss": s.loss})
+}
+
+/// `--serve`: one line of JSON per command read from stdin (`step`, `grid`, `quit`), so that a
+/// driver can interleave single steps with another framework's.
+fn serve(bench: &mut Bench, header: serde_json::Value) -> Result<()> {
+    use std::io::{BufRead, Write};
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{}", serde_json::to_string(&header)?)?;
+    out.flush()?;
+    for line in std::io::stdin().lock().lines() {
+        let reply = match line?.trim() {
+            "step" => step_json(&bench.step()?),
+            "grid" => {
+                let (wall, cpu) = bench.grid_sample()?;
+                json!({"grid_sample_ms": wall, "cpu_ms": cpu})
+            }
+            "quit" | "" => break,
+            other => json!({"error": format!("unknown command `{other}`")}),
+        };
+        writeln!(out, "{}", serde_json::to_string(&reply)?)?;
+        out.flush()?;
+    }
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let (w, h) = args.size.split_once('x').context("--size must be WxH")?;
+    let size: (usize, usize) = (w.parse()?, h.parse()?);
+    let device = args.device.device().autodiff();
+    let threads = std::env::var("RAYON_NUM_THREADS").ok();
+
+    let mut report = json!({
+        "framework": "burn 0.22.1",
+        "device": format!("{:?}", args.device),
+        "rayon_threads": rayon::current_num_threads(),
+        "RAYON_NUM_THREADS": threads,
+        "batch": args.batch,
+        "width": size.0,
+        "height": size.1,
+        "base_channels": args.base_channels,
+        "blocks": args.blocks,
+    });
+    let mut bench = Bench::new(&args, size, &device)?;
+    report["params"] = json!(bench.params);
+    report["warmup"] = json!(args.warmup);
+    let steps = if args.no_step { 0 } else { args.warmup };
+    for _ in 0..steps {
+        bench.step()?;
+    }
+    for _ in 0..2.min(args.grid_iters) {
+        bench.grid_sample()?;
+    }
+    if args.serve {
+        return serve(&mut bench, report);
+    }
+    if !args.no_step {
+        let t: Vec<Step> = (0..args.steps).map(|_| bench.step()).collect::<Result<_>>()?;
+        let col = |f: fn(&Step) -> f64| t.iter().map(f).collect::<Vec<f64>>();
+        report["steps"] = json!(args.steps);
+        report["step_ms"] = json!(median(&col(|s| s.total)));
+        report["forward_ms"] = json!(median(&col(|s| s.forward)));
+        report["backward_ms"] = json!(median(&col(|s| s.backward)));
+        report["optimizer_ms"] = json!(median(&col(|s| s.optimizer)));
+        report["cpu_ms"] = json!(median(&col(|s| s.cpu)));
+        report["step_ms_all"] = json!(col(|s| s.total));
+        report["loss_first_last"] = json!([t.first().map(|s| s.loss), t.last().map(|s| s.loss)]);
+    }
+    if args.grid_iters > 0 {
+        let g: Vec<f64> = (0..args.grid_iters)
+            .map(|_| bench.grid_sample().map(|(wall, _)| wall))
+            .collect::<Result<_>>()?;
+        report["grid_sample_ms"] = json!(median(&g));
+        report["grid_sample_ms_all"] = json!(g);
+    }
+    let text = serde_json::to_string_pretty(&report)?;
+    println!("{text}");
+    if let Some(out) = &args.out {
+        if let Some(dir) = out.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
+        std::fs::write(out, text + "\n").with_context(|| format!("writing {}", out.display()))?;
+    }
+    Ok(())
+}
