@@ -37,6 +37,13 @@ fn item(lens: RadialPoly, seed: u32) -> Item {
     }
 }
 
+/// burn seeds its CPU backend globally: a test that seeds must not interleave with another's
+/// initialisation, or it draws other weights than the seed says.
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn output(model: &DistanceNet, it: &Item, device: &Device) -> Vec<f32> {
     let b = batch(&[it], device);
     model.forward(b.image, b.ct).into_data().try_to_vec::<f32>().unwrap()
@@ -44,6 +51,7 @@ fn output(model: &DistanceNet, it: &Item, device: &Device) -> Vec<f32> {
 
 #[test]
 fn camera_tensor_reaches_the_output_only_when_switched_on() {
+    let _serial = serial();
     let device = Device::flex();
     let a = item(RadialPoly::WOODSCAPE_FRONT, 0);
     // Same image and ground truth, another lens: only C_t differs.
@@ -71,6 +79,7 @@ fn camera_tensor_reaches_the_output_only_when_switched_on() {
 
 #[test]
 fn overfits_one_tiny_batch_and_checkpoints_round_trip() {
+    let _serial = serial();
     let device = Device::flex().autodiff();
     device.seed(2);
     let items = [
@@ -85,13 +94,15 @@ fn overfits_one_tiny_batch_and_checkpoints_round_trip() {
         log_l1(m.forward(b.image, b.ct), b.distance, b.valid)
     };
     let first = loss_of(&model).into_data().try_to_vec::<f32>().unwrap()[0];
-    for _ in 0..60 {
+    for _ in 0..120 {
         let loss = loss_of(&model);
         let grads = GradientsParams::from_grads(loss.backward(), &model);
         model = optimizer.step(2e-3, model, grads);
     }
     let last = loss_of(&model.valid()).into_data().try_to_vec::<f32>().unwrap()[0];
-    // Stated bound: 60 Adam steps at 2·10⁻³ cut the log-L1 loss on one batch at least fivefold.
+    // Stated bound: 120 Adam steps at 2·10⁻³ cut the log-L1 loss on one batch at least fivefold.
+    // Measured over seeds 0–7 the cut was 21–49×; at 60 steps it was only 4–15×, because the loss
+    // is taken with batch norm's running statistics, which lag the weights early on.
     assert!(last < first / 5.0, "loss {first} → {last}");
 
     // Save → load into a fresh model gives identical outputs.
