@@ -23,6 +23,8 @@ const RESOLVE_WGSL: &str = include_str!("resolve.wgsl");
 const TRANSFORM_WGSL: &str = include_str!("transform.wgsl");
 
 const FACE_UNIFORM_STRIDE: u64 = 256;
+/// Cube faces. The visibility texture holds every face's fill layer, then every face's edge layer.
+const FACES: u32 = 6;
 const WORKGROUP: u32 = 8;
 const MAX_SAMPLES: u32 = 16;
 /// Lenses whose ray tables stay on the GPU between frames (a sequence reuses its four).
@@ -62,7 +64,7 @@ struct Params {
     srgb_to_linear: [[f32; 4]; 64],
 }
 
-/// The cube faces' visibility buffer and depth. Sized for the largest face any lens has needed
+/// The cube faces' visibility buffer (fill and edge layers) and depth. Sized for the largest face any lens has needed
 /// so far; a lens with smaller faces draws into the top-left corner through the viewport, so a
 /// rig of lenses with different pitches never reallocates.
 struct CubeTargets {
@@ -72,11 +74,16 @@ struct CubeTargets {
     depth_view: wgpu::TextureView,
 }
 
-/// The packed per-pixel output and its staging copy, sized for a pixel count.
+/// The packed per-pixel output, its staging copy and the further search's pixel list, sized for
+/// a pixel count.
 struct Outputs {
     pixels: u64,
     buffer: wgpu::Buffer,
     staging: wgpu::Buffer,
+    /// A count, then the pixels the resolve's further search takes (resolve.wgsl).
+    further: wgpu::Buffer,
+    /// That search's indirect dispatch arguments, counted up by the main pass.
+    further_dispatch: wgpu::Buffer,
 }
 
 pub struct Renderer {
@@ -84,10 +91,12 @@ pub struct Renderer {
     settings: RenderSettings,
     scene_layout: wgpu::BindGroupLayout,
     resolve_layout: wgpu::BindGroupLayout,
+    dispatch_layout: wgpu::BindGroupLayout,
     transform_layout: wgpu::BindGroupLayout,
     transform_pipeline: wgpu::ComputePipeline,
-    visibility_pipeline: wgpu::RenderPipeline,
-    resolve_pipeline: wgpu::ComputePipeline,
+    /// Triangles, their edges and their corners, each with its vertices per triangle.
+    visibility_pipelines: [wgpu::RenderPipeline; 3],
+    resolve_pipelines: [wgpu::ComputePipeline; 2],
     face_bind_group: wgpu::BindGroup,
     params: wgpu::Buffer,
     targets: Option<CubeTargets>,
@@ -213,7 +222,12 @@ impl Renderer {
                     count: None,
                 },
                 storage_entry(3, compute, false),
+                storage_entry(4, compute, false),
             ],
+        });
+        let dispatch_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("further dispatch"),
+            entries: &[storage_entry(0, compute, false)],
         });
         let module = |label: &str, source: &str| {
             device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -242,53 +256,80 @@ impl Renderer {
             bind_group_layouts: &[Some(&scene_layout), Some(&face_layout)],
             immediate_size: 0,
         });
-        let visibility_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("visibility"),
-            layout: Some(&visibility_layout),
-            vertex: wgpu::VertexState {
-                module: &visibility_module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState {
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: wgpu::TextureFormat::Depth32Float,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Greater),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &visibility_module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
+        let visibility_pipeline = |label: &str, entry_point: &str, topology: wgpu::PrimitiveTopology, layer: usize| {
+            let id_target = |written: bool| {
+                Some(wgpu::ColorTargetState {
                     format: wgpu::TextureFormat::Rg32Uint,
                     blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        let resolve_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("resolve"),
-            bind_group_layouts: &[Some(&scene_layout), Some(&resolve_layout)],
-            immediate_size: 0,
-        });
-        let resolve_pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("resolve"),
-            layout: Some(&resolve_pipeline_layout),
-            module: &resolve_module,
-            entry_point: Some("cs_main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+                    write_mask: if written {
+                        wgpu::ColorWrites::ALL
+                    } else {
+                        wgpu::ColorWrites::empty()
+                    },
+                })
+            };
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&visibility_layout),
+                vertex: wgpu::VertexState {
+                    module: &visibility_module,
+                    entry_point: Some(entry_point),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: wgpu::TextureFormat::Depth32Float,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Greater),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &visibility_module,
+                    entry_point: Some(["fs_main", "fs_edge"][layer]),
+                    compilation_options: Default::default(),
+                    targets: &[id_target(layer == 0), id_target(layer == 1)],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        // The fill into the fill layer, then edges and corners into the edge layer
+        // (visibility.wgsl says why), one depth buffer for all three.
+        let visibility_pipelines = [
+            visibility_pipeline("visibility", "vs_main", wgpu::PrimitiveTopology::TriangleList, 0),
+            visibility_pipeline("visibility edges", "vs_edge", wgpu::PrimitiveTopology::LineList, 1),
+            visibility_pipeline("visibility corners", "vs_corner", wgpu::PrimitiveTopology::PointList, 1),
+        ];
+        let resolve_pipeline = |entry_point: &str, groups: &[Option<&wgpu::BindGroupLayout>]| {
+            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(entry_point),
+                bind_group_layouts: groups,
+                immediate_size: 0,
+            });
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry_point),
+                layout: Some(&layout),
+                module: &resolve_module,
+                entry_point: Some(entry_point),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        // The main pass, then the further search for the few pixels it lists (resolve.wgsl).
+        let resolve_pipelines = [
+            resolve_pipeline(
+                "cs_main",
+                &[Some(&scene_layout), Some(&resolve_layout), Some(&dispatch_layout)],
+            ),
+            resolve_pipeline("cs_further", &[Some(&scene_layout), Some(&resolve_layout)]),
+        ];
         let mut faces = vec![0u8; 6 * FACE_UNIFORM_STRIDE as usize];
         for f in 0..6 {
             let u = FaceUniform {
@@ -327,10 +368,11 @@ impl Renderer {
             settings,
             scene_layout,
             resolve_layout,
+            dispatch_layout,
             transform_layout,
             transform_pipeline,
-            visibility_pipeline,
-            resolve_pipeline,
+            visibility_pipelines,
+            resolve_pipelines,
             face_bind_group,
             params,
             targets: None,
@@ -403,7 +445,7 @@ impl Renderer {
         let device = &self.gpu.device;
 
         let start = Instant::now();
-        gpu_scene.write_instances(&self.gpu, scene, t, &view.camera_to_world);
+        let bounds = gpu_scene.write_instances(&self.gpu, scene, t, &view.camera_to_world);
         let scene_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("scene"),
             layout: &self.scene_layout,
@@ -472,15 +514,17 @@ impl Renderer {
         for f in 0..face_count {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("visibility"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &targets.layers[f as usize],
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
+                color_attachments: &[f, f + FACES].map(|layer| {
+                    Some(wgpu::RenderPassColorAttachment {
+                        view: &targets.layers[layer as usize],
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })
+                }),
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &targets.depth_view,
                     depth_ops: Some(wgpu::Operations {
@@ -495,13 +539,15 @@ impl Renderer {
             });
             pass.set_viewport(0.0, 0.0, face_size as f32, face_size as f32, 0.0, 1.0);
             pass.set_scissor_rect(0, 0, face_size, face_size);
-            pass.set_pipeline(&self.visibility_pipeline);
             pass.set_bind_group(0, &scene_group, &[]);
             pass.set_bind_group(1, &self.face_bind_group, &[f * FACE_UNIFORM_STRIDE as u32]);
-            for i in 0..scene.instances.len() {
-                let triangles = gpu_scene.triangles_of(scene, i);
-                if triangles > 0 {
-                    pass.draw(0..3 * triangles, i as u32..i as u32 + 1);
+            for (pipeline, per_triangle) in self.visibility_pipelines.iter().zip([3, 6, 3]) {
+                pass.set_pipeline(pipeline);
+                for (i, &(centre, radius)) in bounds.iter().enumerate() {
+                    let triangles = gpu_scene.triangles_of(scene, i);
+                    if triangles > 0 && cube::sphere_reaches_face(f as usize, centre, radius, self.settings.near) {
+                        pass.draw(0..per_triangle * triangles, i as u32..i as u32 + 1);
+                    }
                 }
             }
         }
@@ -554,15 +600,42 @@ impl Renderer {
                     binding: 3,
                     resource: outputs.buffer.as_entire_binding(),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: outputs.further.as_entire_binding(),
+                },
             ],
         });
+        let dispatch_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("further dispatch"),
+            layout: &self.dispatch_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: outputs.further_dispatch.as_entire_binding(),
+            }],
+        });
         let mut encoder = device.create_command_encoder(&Default::default());
+        encoder.clear_buffer(&outputs.further, 0, Some(4));
+        self.gpu
+            .queue
+            .write_buffer(&outputs.further_dispatch, 0, bytemuck::cast_slice(&[0u32, 1, 1]));
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.resolve_pipeline);
+            pass.set_pipeline(&self.resolve_pipelines[0]);
             pass.set_bind_group(0, &scene_group, &[]);
             pass.set_bind_group(1, &resolve_group, &[]);
+            pass.set_bind_group(2, &dispatch_group, &[]);
             pass.dispatch_workgroups(width.div_ceil(WORKGROUP), height.div_ceil(WORKGROUP), 1);
+        }
+        {
+            // As many workgroups as the main pass counted (a direct dispatch over every pixel
+            // cost lavapipe more than all the added work), in a pass of its own: a dispatch's
+            // arguments cannot be bound for writing in the same dispatch.
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.resolve_pipelines[1]);
+            pass.set_bind_group(0, &scene_group, &[]);
+            pass.set_bind_group(1, &resolve_group, &[]);
+            pass.dispatch_workgroups_indirect(&outputs.further_dispatch, 0);
         }
         self.gpu.queue.submit([encoder.finish()]);
         self.gpu.wait()?;
@@ -607,7 +680,7 @@ impl Renderer {
         let size = wgpu::Extent3d {
             width: capacity,
             height: capacity,
-            depth_or_array_layers: 6,
+            depth_or_array_layers: 2 * FACES,
         };
         let visibility = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("visibility"),
@@ -619,7 +692,7 @@ impl Renderer {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
             view_formats: &[],
         });
-        let layers = (0..6)
+        let layers = (0..2 * FACES)
             .map(|layer| {
                 visibility.create_view(&wgpu::TextureViewDescriptor {
                     dimension: Some(wgpu::TextureViewDimension::D2),
@@ -673,10 +746,24 @@ impl Renderer {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let further = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("further"),
+            size: 4 * (pixels + 1),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let further_dispatch = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("further dispatch"),
+            size: 12,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         self.outputs = Some(Outputs {
             pixels,
             buffer,
             staging,
+            further,
+            further_dispatch,
         });
     }
 

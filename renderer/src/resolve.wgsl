@@ -25,6 +25,9 @@ struct Material {
 
 const NO_NEIGHBOUR: u32 = 0xffffffffu;
 const MAX_WALK: u32 = 64u;
+// Instances this small (a pole, a sign, a box) are intersected whole where a walk would be
+// needed: on a box the walk starts from a face seen edge-on and can leave the face it needs.
+const WHOLE_TEST_TRIANGLES: u32 = 32u;
 
 struct Params {
     width: u32,
@@ -47,6 +50,12 @@ struct Params {
 @group(1) @binding(2) var visibility: texture_2d_array<u32>;
 // Per pixel: distance (f32 bits), label (class | instance << 8 | valid << 24), colour (RGBA8).
 @group(1) @binding(3) var<storage, read_write> output: array<u32>;
+// [0]: how many pixels the main pass left to `cs_further`; [1..]: those pixels.
+@group(1) @binding(4) var<storage, read_write> further: array<atomic<u32>>;
+// `cs_further`'s indirect dispatch (x, 1, 1): one workgroup per FURTHER_GROUP listed pixels.
+// A group of its own: the second pass reads these as its dispatch, so must not bind them.
+@group(2) @binding(0) var<storage, read_write> further_dispatch: array<atomic<u32>, 3>;
+const FURTHER_GROUP: u32 = 256u;
 
 struct Hit {
     t: f32,
@@ -142,15 +151,22 @@ fn face_of(d: vec3<f32>) -> u32 {
     return select(4u, 3u, d.y > 0.0);
 }
 
-// The distinct (instance, triangle) ids that the 3×3 visibility texels around a direction show.
+// The distinct (instance, triangle) ids that the 3×3 visibility texels around a direction show:
+// `ids[0..fill)` from the face's fill layer, `ids[fill..count)` from its edge layer
+// (visibility.wgsl), which holds only what lies in front of the fill and is empty almost
+// everywhere. At most 9, as many as the fill alone can give: with room for 18, lavapipe's resolve
+// took 1.2–1.4× as long (measured against 9 with `bench --bin render`), even where few are used.
+const MAX_CANDIDATES: u32 = 9u;
 struct Candidates {
-    ids: array<vec2<u32>, 9>,
+    ids: array<vec2<u32>, MAX_CANDIDATES>,
+    fill: u32,
     count: u32,
 }
 
 fn gather(d: vec3<f32>) -> Candidates {
     var c: Candidates;
     c.count = 0u;
+    c.fill = 0u;
     let f = face_of(d);
     if (f >= params.face_count) {
         return c;
@@ -162,40 +178,125 @@ fn gather(d: vec3<f32>) -> Candidates {
     let last = i32(params.face_size) - 1;
     let cx = clamp(i32(floor(s)), 0, last);
     let cy = clamp(i32(floor(t)), 0, last);
-    for (var y = max(cy - 1, 0); y <= min(cy + 1, last); y++) {
-        for (var x = max(cx - 1, 0); x <= min(cx + 1, last); x++) {
-            let id = textureLoad(visibility, vec2(x, y), i32(f), 0).xy;
-            if (id.x == 0u) {
-                continue;
+    // The fill layer's ids first, then the edge layer's.
+    for (var layer = 0u; layer < 2u; layer++) {
+        for (var y = max(cy - 1, 0); y <= min(cy + 1, last); y++) {
+            for (var x = max(cx - 1, 0); x <= min(cx + 1, last); x++) {
+                let id = textureLoad(visibility, vec2(x, y), i32(f + 6u * layer), 0).xy;
+                if (id.x == 0u) {
+                    continue;
+                }
+                var repeated = false;
+                for (var k = 0u; k < c.count; k++) {
+                    repeated = repeated || all(c.ids[k] == id);
+                }
+                if (!repeated && c.count < MAX_CANDIDATES) {
+                    c.ids[c.count] = id;
+                    c.count++;
+                }
             }
-            var repeated = false;
-            for (var k = 0u; k < c.count; k++) {
-                repeated = repeated || all(c.ids[k] == id);
-            }
-            if (!repeated) {
-                c.ids[c.count] = id;
-                c.count++;
-            }
+        }
+        if (layer == 0u) {
+            c.fill = c.count;
         }
     }
     return c;
 }
 
-// The nearest exact hit among the candidates; where the ray falls between them, the nearest
-// surface a mesh walk from each reaches.
-fn nearest(c: Candidates, d: vec3<f32>) -> Hit {
+fn small(instance: u32) -> bool {
+    return instances[instance - 1u].triangle_count <= WHOLE_TEST_TRIANGLES;
+}
+
+// Whether `nearest(c, d, true)` could find more than `hit`: a candidate it would search further.
+// True for about 2 % of the pixels of the default parking lot, which the main pass lists for
+// `cs_further`, so that its own code stays the lean search.
+fn needs_further(c: Candidates, d: vec3<f32>, hit: Hit) -> bool {
+    for (var k = 0u; k < c.count; k++) {
+        let id = c.ids[k];
+        if ((k >= c.fill || (id.x != hit.instance && small(id.x))) && intersect(id, d).instance == 0u) {
+            return true;
+        }
+    }
+    return false;
+}
+
+// The nearest exact hit among the candidates; where the ray falls between the fill's
+// candidates, the nearest surface a mesh walk from each reaches.
+//
+// `thorough` (the pixel-centre ray of a pixel that `needs_further` picks, in `cs_further`) goes
+// further for the candidates that the ray misses, where they come from the edge layer, or from a
+// small instance other than the hit (a pole's outline): a thin object's texels show whichever of
+// its triangles owns its nearest edge, often a side seen edge-on, where a walk in that plane
+// wanders off. So small instances (a pole, a sign) are
+// intersected whole, and larger ones walked from that triangle's three neighbours, one of which
+// is the face the ray meets.
+fn nearest(c: Candidates, d: vec3<f32>, thorough: bool) -> Hit {
     var best = no_hit();
+    var missed = 0u;
     for (var k = 0u; k < c.count; k++) {
         let h = intersect(c.ids[k], d);
         if (h.t < best.t) {
             best = h;
         }
+        if (h.instance == 0u) {
+            missed |= 1u << k;
+        }
     }
-    if (best.instance == 0u) {
-        for (var k = 0u; k < c.count; k++) {
+    // Walk where no fill candidate is hit, even if an edge candidate is: that one may be a
+    // farther surface of the same object.
+    let fill_missed = (1u << c.fill) - 1u;
+    if ((missed & fill_missed) == fill_missed) {
+        for (var k = 0u; k < c.fill; k++) {
             let h = walk(c.ids[k], d);
             if (h.t < best.t) {
                 best = h;
+            }
+        }
+    }
+    if (!thorough) {
+        return best;
+    }
+    // Which missed candidates to search further, and whether whole (small instances).
+    var further = 0u;
+    var whole = 0u;
+    for (var k = 0u; k < c.count; k++) {
+        let id = c.ids[k];
+        let is_small = small(id.x);
+        if ((missed & (1u << k)) != 0u && (k >= c.fill || (is_small && id.x != best.instance))) {
+            further |= 1u << k;
+            // Each small instance once.
+            var seen = false;
+            for (var j = 0u; j < k; j++) {
+                seen = seen || ((whole & (1u << j)) != 0u && c.ids[j].x == id.x);
+            }
+            if (is_small && !seen) {
+                whole |= 1u << k;
+            }
+        }
+    }
+    for (var k = 0u; k < c.count; k++) {
+        if ((further & (1u << k)) == 0u) {
+            continue;
+        }
+        let id = c.ids[k];
+        let inst = instances[id.x - 1u];
+        if (inst.triangle_count <= WHOLE_TEST_TRIANGLES) {
+            let count = select(0u, inst.triangle_count, (whole & (1u << k)) != 0u);
+            for (var t = 0u; t < count; t++) {
+                let h = intersect(vec2(id.x, t), d);
+                if (h.t < best.t) {
+                    best = h;
+                }
+            }
+            continue;
+        }
+        for (var e = 0u; e < 3u; e++) {
+            let next = adjacency[inst.first_index + 3u * id.y + e];
+            if (next != NO_NEIGHBOUR) {
+                let h = walk(vec2(id.x, next), d);
+                if (h.t < best.t) {
+                    best = h;
+                }
             }
         }
     }
@@ -304,19 +405,26 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let d = ray.xyz;
         // The jittered colour rays stay within the pixel, so they share the centre's candidates.
         let candidates = gather(d);
-        let hit = nearest(candidates, d);
+        let hit = nearest(candidates, d, false);
         if (hit.instance != 0u) {
             distance = hit.t;
             label = instances[hit.instance - 1u].label | (1u << 24u);
+        }
+        if (needs_further(candidates, d, hit)) {
+            let slot = atomicAdd(&further[0], 1u);
+            atomicStore(&further[slot + 1u], pixel);
+            if (slot % FURTHER_GROUP == 0u) {
+                atomicAdd(&further_dispatch[0], 1u);
+            }
         }
         if (params.samples <= 1u) {
             color = shade(d, hit);
         } else {
             for (var k = 0u; k < params.samples; k++) {
                 let dj = jittered_ray(gid.x, gid.y, params.jitter[k].xy, d);
-                var hj = nearest(candidates, dj);
+                var hj = nearest(candidates, dj, false);
                 if (hj.instance == 0u && candidates.count > 0u) {
-                    hj = nearest(gather(dj), dj);
+                    hj = nearest(gather(dj), dj, false);
                 }
                 color += shade(dj, hj);
             }
@@ -327,4 +435,21 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     output[3u * pixel] = bitcast<u32>(distance);
     output[3u * pixel + 1u] = label;
     output[3u * pixel + 2u] = pack4x8unorm(srgb);
+}
+
+// The second pass: the further search (`nearest`) for the pixels the main pass listed. It
+// replaces their distance and label; their colour stays the main pass's.
+@compute @workgroup_size(256)
+fn cs_further(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= atomicLoad(&further[0])) {
+        return;
+    }
+    let pixel = atomicLoad(&further[i + 1u]);
+    let d = rays[pixel].xyz;
+    let hit = nearest(gather(d), d, true);
+    if (hit.instance != 0u) {
+        output[3u * pixel] = bitcast<u32>(hit.t);
+        output[3u * pixel + 1u] = instances[hit.instance - 1u].label | (1u << 24u);
+    }
 }

@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 
 use bytemuck::{Pod, Zeroable};
-use glam::Mat4;
+use glam::{DVec3, Mat4};
 use svdist_camera::Pose;
 use svdist_scenes::Scene;
 use wgpu::util::DeviceExt;
@@ -50,6 +50,8 @@ struct MeshRange {
     base_vertex: u32,
     first_index: u32,
     triangle_count: u32,
+    /// A sphere around the mesh in its own frame (centre, radius), for culling cube faces.
+    bound: (DVec3, f64),
 }
 
 pub struct GpuScene {
@@ -93,6 +95,11 @@ impl GpuScene {
                 base_vertex: vertices.len() as u32,
                 first_index: indices.len() as u32,
                 triangle_count: (mesh.indices.len() / 3) as u32,
+                bound: mesh.bounds().map_or((DVec3::ZERO, 0.0), |[lo, hi]| {
+                    let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+                    // f32 corners: a hair more than half the diagonal, so that no corner lies outside.
+                    ((lo + hi) / 2.0, (hi - lo).length() / 2.0 * (1.0 + 1e-6) + 1e-6)
+                }),
             });
             for i in 0..mesh.positions.len() {
                 vertices.push(GpuVertex {
@@ -191,8 +198,24 @@ impl GpuScene {
 
     /// The instance table for a camera at `camera_to_world`, at time t: every transform relative
     /// to the camera, composed in f64 so that f32 on the GPU only ever holds small numbers.
-    pub(crate) fn write_instances(&self, gpu: &Gpu, scene: &Scene, t: f64, camera_to_world: &Pose) {
+    /// Returns every instance's bounding sphere in the camera frame.
+    pub(crate) fn write_instances(
+        &self,
+        gpu: &Gpu,
+        scene: &Scene,
+        t: f64,
+        camera_to_world: &Pose,
+    ) -> Vec<(DVec3, f64)> {
         let world_to_camera = camera_to_world.inverse();
+        let bounds = (0..scene.instances.len())
+            .map(|i| {
+                let (centre, radius) = self.meshes[scene.instances[i].mesh].bound;
+                (
+                    (world_to_camera * scene.instance_pose(i, t)).transform_point(centre),
+                    radius,
+                )
+            })
+            .collect();
         let records: Vec<GpuInstance> = scene
             .instances
             .iter()
@@ -216,6 +239,7 @@ impl GpuScene {
             gpu.queue
                 .write_buffer(&self.instances, 0, bytemuck::cast_slice(&records));
         }
+        bounds
     }
 }
 

@@ -20,19 +20,62 @@ struct VertexOut {
     @location(0) @interpolate(flat) id: vec2<u32>,
 }
 
-@vertex
-fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VertexOut {
-    let index = indices[instances[ii].first_index + vi];
+// Triangle k of the instance's draw, corner c (0..3), projected onto the current face.
+fn corner(ii: u32, k: u32, c: u32) -> VertexOut {
+    let index = indices[instances[ii].first_index + 3u * k + c];
     let p = camera_positions[instances[ii].camera_base + index].xyz;
     let f = vec3(dot(FACE_RIGHT[face.index], p), dot(FACE_DOWN[face.index], p), dot(FACE_FORWARD[face.index], p));
     var out: VertexOut;
     // A 90° frustum with reversed, infinite depth: depth = near / z, 1 at the near plane, → 0 far away.
     out.clip = vec4(f.x, -f.y, face.near, f.z);
-    out.id = vec2(ii + 1u, vi / 3u);
+    out.id = vec2(ii + 1u, k);
+    return out;
+}
+
+// Filled triangles: a texel shows the nearest triangle that covers its centre.
+@vertex
+fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VertexOut {
+    return corner(ii, vi / 3u, vi % 3u);
+}
+
+// The same triangles' edges as lines, and their corners as points, into a second layer after the
+// fill, depth-tested against it: a triangle thinner than a texel (a pole, a lane mark far away)
+// covers no texel centre, but the line rule gives its edges a fragment in every texel row or
+// column they cross, and a triangle smaller than a texel still gets one at each corner. Without
+// them the exact resolve never sees such a triangle among its candidates. A layer of their own,
+// because in the fill's layer they would hide the surface behind a thin object from the texels
+// that are the only ones to show it (a road's far edge behind a pole).
+//
+// Their depth is pushed back by a relative EDGE_DEPTH_BIAS, so that an edge of the surface the
+// fill already shows (coplanar with it) loses the depth test and leaves its texel empty: the edge
+// layer keeps only what lies in front of the fill, and the resolve tests few extra candidates. A
+// lane mark 1 cm above the road is still 0.2 m nearer along a ray that meets it 20 m away.
+const EDGE_DEPTH_BIAS: f32 = 1e-4;
+
+@vertex
+fn vs_edge(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VertexOut {
+    let edge = vi / 2u;
+    return behind(corner(ii, edge / 3u, (edge % 3u + vi % 2u) % 3u));
+}
+
+@vertex
+fn vs_corner(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VertexOut {
+    return behind(corner(ii, vi / 3u, vi % 3u));
+}
+
+fn behind(v: VertexOut) -> VertexOut {
+    var out = v;
+    // depth = clip.z / clip.w = near / z: scaling clip.z scales the depth, as if z grew by 10⁻⁴.
+    out.clip.z *= 1.0 - EDGE_DEPTH_BIAS;
     return out;
 }
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec2<u32> {
+    return in.id;
+}
+
+@fragment
+fn fs_edge(in: VertexOut) -> @location(1) vec2<u32> {
     return in.id;
 }

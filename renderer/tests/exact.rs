@@ -343,10 +343,8 @@ fn boxes_have_the_class_and_instance_of_a_cpu_ray_cast() {
             }
         }
     }
-    assert!(
-        wrong as f64 <= 0.001 * total as f64,
-        "{wrong} of {total} pixels disagree with the CPU ray cast"
-    );
+    // Measured 0 of 77 440 (2 before the edge layer and the neighbour walks).
+    assert!(wrong <= 2, "{wrong} of {total} pixels disagree with the CPU ray cast");
     for id in ids {
         assert!(seen.contains(&id), "box {id} not seen at all; seen {seen:?}");
     }
@@ -488,5 +486,107 @@ fn anti_aliasing_blends_only_across_edges() {
     assert!(
         interior > 1000 && blended > 20,
         "interior {interior}, blended edge pixels {blended}"
+    );
+}
+
+/// Geometry thinner than a cube texel: poles of 1–6 cm at 4–25 m and lane marks 1–4 cm above the
+/// road, along and across the view. The cube's texel centres miss most of them, so only the
+/// raster of their edges and corners (visibility.wgsl) puts them among a pixel's candidates. A
+/// pixel must give the CPU ray cast's instance, except where the pixel-centre ray passes within
+/// 10⁻⁵ rad of a boundary (f32 against f64 may then legitimately differ): there a ray turned by
+/// that angle must give the renderer's answer.
+#[test]
+fn sub_texel_poles_and_lane_marks_are_not_missed() {
+    let mut scene = Scene::empty();
+    scene.add_object(
+        Mesh::plane_subdivided(120.0, 120.0, 12, 12),
+        solid([90, 90, 90, 255]),
+        [1.0; 4],
+        SemanticClass::Road,
+        Motion::Static(Pose::IDENTITY),
+        "road",
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut unit = move || (rng.next_u32() as f64) / (u32::MAX as f64);
+    for k in 0..40 {
+        let (range, bearing) = (4.0 + 21.0 * unit(), -1.4 + 2.8 * unit());
+        let width = (0.01 + 0.05 * unit()) as f32;
+        scene.add_object(
+            Mesh::cuboid(Vec3::new(width, width, 3.0)),
+            solid([200, 200, 200, 255]),
+            [1.0; 4],
+            SemanticClass::TrafficSign,
+            Motion::Static(Pose::new(
+                DQuat::from_rotation_z(unit() * PI),
+                DVec3::new(range * bearing.cos(), range * bearing.sin(), 1.5),
+            )),
+            format!("pole {k}"),
+        );
+    }
+    for k in 0..16 {
+        let (range, bearing) = (3.0 + 20.0 * unit(), -1.2 + 2.4 * unit());
+        let along = k % 2 == 0;
+        let (sx, sy) = if along { (6.0, 0.12) } else { (0.12, 6.0) };
+        scene.add_object(
+            Mesh::plane(sx, sy),
+            solid([240, 240, 240, 255]),
+            [1.0; 4],
+            SemanticClass::Lanemarks,
+            Motion::Static(Pose::new(
+                DQuat::from_rotation_z(bearing),
+                // Distinct heights, so that where two cross the nearer one is well defined.
+                DVec3::new(range * bearing.cos(), range * bearing.sin(), 0.01 + 0.002 * k as f64),
+            )),
+            format!("lane mark {k}"),
+        );
+    }
+    let mut r = renderer(1);
+    let gpu_scene = r.upload(&scene).unwrap();
+    let camera = Camera::new(RadialPoly::WOODSCAPE_FRONT)
+        .unwrap()
+        .resized(640, 484)
+        .unwrap();
+    let pose = pose_looking(DVec3::new(0.0, 0.0, 1.0), 0.0, 0.3, 0.0);
+    let frame = &render_one(&mut r, &gpu_scene, &scene, &camera, pose);
+    let id_of = |d: DVec3| {
+        scene
+            .ray_cast(pose.translation, d, 0.0)
+            .map_or(0, |h| scene.instances[h.instance].id)
+    };
+    let (mut thin, mut wrong, mut near_edge) = (0usize, Vec::new(), 0usize);
+    for v in 0..frame.height {
+        for u in 0..frame.width {
+            let Some(d) = world_ray(&camera, &pose, u, v) else {
+                continue;
+            };
+            let i = frame.index(u, v);
+            let (cpu, gpu) = (id_of(d), if frame.valid[i] { frame.instance[i] } else { 0 });
+            thin += usize::from(cpu > 1);
+            if cpu == gpu {
+                continue;
+            }
+            let side = d.any_orthonormal_vector();
+            let turned = (0..8).any(|k| {
+                let a = k as f64 * PI / 4.0;
+                let offset = DQuat::from_axis_angle(d, a) * side * 1e-5;
+                id_of((d + offset).normalize()) == gpu
+            });
+            if turned {
+                near_edge += 1;
+            } else {
+                wrong.push((u, v, cpu, gpu));
+            }
+        }
+    }
+    assert!(thin > 2000, "only {thin} pixels see a pole or a lane mark");
+    // Measured: 1 pixel, where pole 3 shows between two nearer poles (8 and 24) that are within
+    // a texel of it, so that their edges take every texel of its neighbourhood in the edge layer:
+    // one id per texel and layer is the limit. Before the edge layer and the neighbour walks, 90.
+    assert!(
+        wrong.len() <= 2,
+        "{} pixels (of {thin} on thin geometry; {near_edge} within 1e-5 rad of an edge) disagree \
+         with the CPU ray cast, (u, v, cpu id, gpu id): {:?}",
+        wrong.len(),
+        &wrong[..wrong.len().min(12)]
     );
 }
