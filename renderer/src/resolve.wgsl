@@ -153,8 +153,9 @@ fn face_of(d: vec3<f32>) -> u32 {
 
 // The distinct (instance, triangle) ids that the 3×3 visibility texels around a direction show:
 // `ids[0..fill)` from the face's fill layer, `ids[fill..count)` from its edge layer
-// (visibility.wgsl), which holds only what lies in front of the fill and is empty almost
-// everywhere. At most 9, as many as the fill alone can give: with room for 18, lavapipe's resolve
+// (visibility.wgsl), which holds mostly what lies in front of the fill and is empty almost
+// everywhere. At most 9, as many as the fill alone can give (so where the fill already shows 9
+// distinct triangles, edge candidates are dropped): with room for 18, lavapipe's resolve
 // took 1.2–1.4× as long (measured against 9 with `bench --bin render`), even where few are used.
 const MAX_CANDIDATES: u32 = 9u;
 struct Candidates {
@@ -227,9 +228,8 @@ fn needs_further(c: Candidates, d: vec3<f32>, hit: Hit) -> bool {
 // further for the candidates that the ray misses, where they come from the edge layer, or from a
 // small instance other than the hit (a pole's outline): a thin object's texels show whichever of
 // its triangles owns its nearest edge, often a side seen edge-on, where a walk in that plane
-// wanders off. So small instances (a pole, a sign) are
-// intersected whole, and larger ones walked from that triangle's three neighbours, one of which
-// is the face the ray meets.
+// wanders off. So small instances (a pole, a sign) are intersected whole, and larger ones walked
+// from that triangle's three neighbours, where the face the ray meets usually is one step away.
 fn nearest(c: Candidates, d: vec3<f32>, thorough: bool) -> Hit {
     var best = no_hit();
     var missed = 0u;

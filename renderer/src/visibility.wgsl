@@ -1,6 +1,6 @@
 // The visibility buffer: for every texel of a cube face, which (instance, triangle) is nearest.
 // Vertices are pulled from storage buffers, so one draw per instance needs no vertex layout and
-// the triangle id is simply vertex_index / 3.
+// the triangle id is simply vertex_index / 3 (vertex_index / 6 for the edges' lines).
 
 @group(0) @binding(0) var<storage, read> vertices: array<Vertex>;
 @group(0) @binding(1) var<storage, read> indices: array<u32>;
@@ -47,9 +47,12 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
 // that are the only ones to show it (a road's far edge behind a pole).
 //
 // Their depth is pushed back by a relative EDGE_DEPTH_BIAS, so that an edge of the surface the
-// fill already shows (coplanar with it) loses the depth test and leaves its texel empty: the edge
-// layer keeps only what lies in front of the fill, and the resolve tests few extra candidates. A
-// lane mark 1 cm above the road is still 0.2 m nearer along a ray that meets it 20 m away.
+// fill already shows mostly loses the depth test and leaves its texel empty: in the default
+// parking lot 3 % of pixels see any edge candidate. The test compares depths at two points (the
+// fill's at the texel centre, the edge's on the line), up to half a texel apart, so on a steep
+// surface (ground seen at a grazing angle) some of its own edges pass, which only costs resolve
+// time, and a thin object just above it (a lane mark 1 cm over the road, about 1 % nearer at
+// 20 m) can lose in a texel where the surface under the centre is nearer: a known limit.
 const EDGE_DEPTH_BIAS: f32 = 1e-4;
 
 @vertex
