@@ -213,12 +213,18 @@ fn small(instance: u32) -> bool {
 // `cs_further`, so that its own code stays the lean search.
 fn needs_further(c: Candidates, d: vec3<f32>, hit: Hit) -> bool {
     for (var k = 0u; k < c.count; k++) {
-        let id = c.ids[k];
-        if ((k >= c.fill || (id.x != hit.instance && small(id.x))) && intersect(id, d).instance == 0u) {
+        if (searched_further(c, k, hit.instance) && intersect(c.ids[k], d).instance == 0u) {
             return true;
         }
     }
     return false;
+}
+
+// Candidate k, if the ray misses it, is searched further: it comes from the edge layer, or from a
+// small instance other than the one hit.
+fn searched_further(c: Candidates, k: u32, hit_instance: u32) -> bool {
+    let id = c.ids[k];
+    return k >= c.fill || (id.x != hit_instance && small(id.x));
 }
 
 // The nearest exact hit among the candidates; where the ray falls between the fill's
@@ -261,15 +267,14 @@ fn nearest(c: Candidates, d: vec3<f32>, thorough: bool) -> Hit {
     var whole = 0u;
     for (var k = 0u; k < c.count; k++) {
         let id = c.ids[k];
-        let is_small = small(id.x);
-        if ((missed & (1u << k)) != 0u && (k >= c.fill || (is_small && id.x != best.instance))) {
+        if ((missed & (1u << k)) != 0u && searched_further(c, k, best.instance)) {
             further |= 1u << k;
             // Each small instance once.
             var seen = false;
             for (var j = 0u; j < k; j++) {
                 seen = seen || ((whole & (1u << j)) != 0u && c.ids[j].x == id.x);
             }
-            if (is_small && !seen) {
+            if (small(id.x) && !seen) {
                 whole |= 1u << k;
             }
         }
@@ -280,7 +285,7 @@ fn nearest(c: Candidates, d: vec3<f32>, thorough: bool) -> Hit {
         }
         let id = c.ids[k];
         let inst = instances[id.x - 1u];
-        if (inst.triangle_count <= WHOLE_TEST_TRIANGLES) {
+        if (small(id.x)) {
             let count = select(0u, inst.triangle_count, (whole & (1u << k)) != 0u);
             for (var t = 0u; t < count; t++) {
                 let h = intersect(vec2(id.x, t), d);
