@@ -2,6 +2,7 @@
 //! networks trained on them. This binary is a thin CLI over the workspace crates.
 
 mod cli;
+mod experiment;
 
 use clap::{Parser, Subcommand};
 

@@ -7,7 +7,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use svdist_camera::{Mounts, RadialPoly, Spread, sample_lens_sets};
+use svdist_camera::{
+    CameraError, LensRegion, LensSet, LensSpace, Mounts, RadialPoly, Spread, sample_lens_sets, sample_region_lens_sets,
+};
+#[cfg(feature = "render")]
 use svdist_renderer::RenderSettings;
 use svdist_scenes::{SceneConfig, SceneKind};
 
@@ -78,6 +81,20 @@ pub struct GenerateConfig {
 pub struct LensConfig {
     pub count: usize,
     pub spread: SpreadSpec,
+    /// Draw the lens sets from this region of `space` (train, interpolation, extrapolation)
+    /// instead of around the nominal lens by `spread`: the lens-diversity experiment's datasets.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub region: Option<LensRegion>,
+    /// The partition of lens space that `region` names; the default where absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub space: Option<LensSpace>,
+}
+
+/// The lens every set is drawn around: WoodScape's front lens, at [`LENS_SIZE`].
+pub fn nominal_lens() -> RadialPoly {
+    let mut nominal = RadialPoly::WOODSCAPE_FRONT;
+    (nominal.width, nominal.height) = LENS_SIZE;
+    nominal
 }
 
 /// A named spread or explicit numbers.
@@ -114,6 +131,7 @@ pub struct RenderConfig {
     pub near: f64,
 }
 
+#[cfg(feature = "render")]
 impl RenderConfig {
     pub fn settings(&self) -> RenderSettings {
         RenderSettings {
@@ -337,6 +355,26 @@ impl GenerateConfig {
         })
     }
 
+    /// The partition of lens space the lens keys name.
+    pub fn lens_space(&self) -> LensSpace {
+        self.lenses.space.unwrap_or_default()
+    }
+
+    /// The lens sets at [`LENS_SIZE`]: from `lenses.region` of `lenses.space` where set, else
+    /// around the nominal lens by `spread`.
+    pub fn draw_lens_sets(&self, spread: &Spread) -> std::result::Result<Vec<LensSet>, CameraError> {
+        match self.lenses.region {
+            Some(region) => sample_region_lens_sets(
+                self.lenses.count,
+                &self.lens_space(),
+                region,
+                self.seed,
+                &nominal_lens(),
+            ),
+            None => sample_lens_sets(self.lenses.count, spread, self.seed, &nominal_lens()),
+        }
+    }
+
     /// Sequence counts per split: (train, val, test_unseen).
     pub fn split_counts(&self) -> (usize, usize, usize) {
         let n = self.sequences;
@@ -489,8 +527,14 @@ impl GenerateConfig {
                 ),
             )
         })?;
-        let lenses = sample_lens_sets(self.lenses.count, &spread, self.seed, &RadialPoly::WOODSCAPE_FRONT)
-            .map_err(|e| l.err("lenses.spread", format!("{}: {}", e.field, e.problem)))?;
+        let key = if self.lenses.region.is_some() {
+            "lenses.space"
+        } else {
+            "lenses.spread"
+        };
+        let lenses = self
+            .draw_lens_sets(&spread)
+            .map_err(|e| l.err(key, format!("{}: {}", e.field, e.problem)))?;
         let (w, h) = (self.width(), self.height());
         for set in &lenses {
             set.camera.resized(w, h).map_err(|e| {

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use svdist_camera::CalibrationError;
+#[cfg(feature = "render")]
 use svdist_renderer::RenderError;
 use svdist_scenes::SceneError;
 
@@ -43,6 +44,7 @@ pub enum DatasetError {
     #[error(transparent)]
     Scene(#[from] SceneError),
 
+    #[cfg(feature = "render")]
     #[error("rendering failed: {0}")]
     Render(#[from] RenderError),
 

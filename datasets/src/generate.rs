@@ -24,9 +24,9 @@ use crate::config::GenerateConfig;
 use crate::error::{DatasetError, Result};
 use crate::fs::{self, write_atomic};
 use crate::layout::{FileKind, Layout};
-use crate::plan::{Plan, SequencePlan, timestamp_us};
+use crate::plan::{Plan, SequencePlan};
 use crate::validate::ImageChecker;
-use crate::writer::{self, PoseJson, VehicleData};
+use crate::writer::{self, VehicleData};
 
 /// The i-th of n disjoint parts of a dataset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -327,14 +327,10 @@ fn render_frames(
 }
 
 fn vehicle_data(scene: &Scene, seq: &SequencePlan, frame: u64, t: f64) -> VehicleData {
-    let trajectory = &scene.ego.trajectory;
     VehicleData {
-        timestamp: timestamp_us(t),
-        ego_speed: trajectory.speed_at(t) * 3.6,
-        ego_pose: Some(PoseJson::from_pose(&trajectory.pose_at(t))),
         sequence: Some(seq.index),
         frame: Some(frame),
-        ego_body_instance: scene.ego_body().map(|b| scene.instances[b].id),
+        ..crate::render::vehicle_at(scene, t)
     }
 }
 

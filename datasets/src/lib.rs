@@ -11,24 +11,31 @@
 pub mod config;
 pub mod error;
 pub mod fs;
+#[cfg(feature = "render")]
 pub mod generate;
 pub mod layout;
 pub mod manifest;
+#[cfg(feature = "render")]
+pub mod online;
 pub mod plan;
 pub mod preview;
 pub mod reader;
+#[cfg(feature = "render")]
 pub mod render;
 pub mod resize;
+pub mod source;
 pub mod splits;
 pub mod validate;
 pub mod writer;
 
 pub use config::{GenerateConfig, Overrides, Preset};
 pub use error::{DatasetError, Result};
+#[cfg(feature = "render")]
 pub use generate::{GenerateOptions, GenerateReport, Shard, generate};
 pub use layout::{FileKind, Layout, image_name};
 pub use manifest::Manifest;
 pub use plan::Plan;
 pub use reader::{Dataset, DatasetKind, Entry, Filter, LoadOptions, Sample};
+pub use source::{DiskSource, SampleSource, batch_indices};
 pub use splits::Split;
 pub use validate::{Report, Summary, validate};

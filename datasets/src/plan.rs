@@ -8,10 +8,10 @@ use std::collections::BTreeMap;
 
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
-use svdist_camera::{Calibration, CameraName, Extrinsic, LensSet, RadialPoly, Rig, sample_lens_sets};
+use svdist_camera::{Calibration, CameraName, Extrinsic, LensSet, Rig};
 use svdist_scenes::{SceneConfig, SceneKind};
 
-use crate::config::{GenerateConfig, LENS_SIZE};
+use crate::config::GenerateConfig;
 use crate::error::{DatasetError, Result};
 use crate::layout::image_name;
 use crate::manifest::{self, FrameEntry, LensEntry, Manifest, SequenceEntry, SplitEntry, Splits};
@@ -72,10 +72,9 @@ impl Plan {
         config.validate()?;
         let spread = config.spread()?;
         let (w, h) = (config.width(), config.height());
-        let mut nominal = RadialPoly::WOODSCAPE_FRONT;
-        (nominal.width, nominal.height) = LENS_SIZE;
-        let lens_sets: Vec<LensSet> = sample_lens_sets(config.lenses.count, &spread, config.seed, &nominal)
-            .map_err(|e| DatasetError::config("config", "lenses.spread", format!("{}: {}", e.field, e.problem)))?
+        let lens_sets: Vec<LensSet> = config
+            .draw_lens_sets(&spread)
+            .map_err(|e| DatasetError::config("config", "lenses", format!("{}: {}", e.field, e.problem)))?
             .into_iter()
             .map(|s| {
                 let camera = s

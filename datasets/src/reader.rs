@@ -399,23 +399,7 @@ impl Dataset {
         }
         let here = self.vehicle(&here_path)?;
         let extrinsic = calibration.extrinsic.pose();
-        let relative = |n: &VehicleData| -> NeighbourMotion {
-            let dt = (n.timestamp - here.timestamp) as f64 * 1e-6;
-            let poses = here.ego_pose.zip(n.ego_pose).map(|(a, b)| (a.pose(), b.pose()));
-            let camera_to_neighbour = poses.map(|(a, b)| (b * extrinsic).inverse() * (a * extrinsic));
-            let displacement = match poses {
-                Some((a, b)) => (b.translation - a.translation).length(),
-                None => 0.5 * (here.ego_speed + n.ego_speed) / 3.6 * dt.abs(),
-            };
-            NeighbourMotion {
-                timestamp_us: n.timestamp,
-                dt,
-                speed_kmh: n.ego_speed,
-                vehicle_pose: n.ego_pose.map(|p| p.pose()),
-                camera_to_neighbour,
-                displacement,
-            }
-        };
+        let relative = |n: &VehicleData| neighbour_motion(&here, n, extrinsic);
         let prev_path = self.path(FileKind::VehicleDataPrevious, frame, cam);
         let previous = if self.kind == DatasetKind::Svdist || prev_path.exists() {
             Some(relative(&self.vehicle(&prev_path)?))
@@ -426,14 +410,40 @@ impl Dataset {
             Some(n) => Some(relative(&self.vehicle(&self.path(FileKind::VehicleData, n, cam))?)),
             None => None,
         };
-        Ok(Some(EgoMotion {
+        Ok(Some(EgoMotion::new(&here, previous, next)))
+    }
+}
+
+impl EgoMotion {
+    pub fn new(here: &VehicleData, previous: Option<NeighbourMotion>, next: Option<NeighbourMotion>) -> EgoMotion {
+        EgoMotion {
             timestamp_us: here.timestamp,
             speed_kmh: here.ego_speed,
             vehicle_pose: here.ego_pose.map(|p| p.pose()),
             previous,
             next,
             body_instance: here.ego_body_instance,
-        }))
+        }
+    }
+}
+
+/// The ego motion from the vehicle data `here` to a neighbour's, `n`, seen from a camera mounted
+/// at `extrinsic` (camera → vehicle).
+pub fn neighbour_motion(here: &VehicleData, n: &VehicleData, extrinsic: Pose) -> NeighbourMotion {
+    let dt = (n.timestamp - here.timestamp) as f64 * 1e-6;
+    let poses = here.ego_pose.zip(n.ego_pose).map(|(a, b)| (a.pose(), b.pose()));
+    let camera_to_neighbour = poses.map(|(a, b)| (b * extrinsic).inverse() * (a * extrinsic));
+    let displacement = match poses {
+        Some((a, b)) => (b.translation - a.translation).length(),
+        None => 0.5 * (here.ego_speed + n.ego_speed) / 3.6 * dt.abs(),
+    };
+    NeighbourMotion {
+        timestamp_us: n.timestamp,
+        dt,
+        speed_kmh: n.ego_speed,
+        vehicle_pose: n.ego_pose.map(|p| p.pose()),
+        camera_to_neighbour,
+        displacement,
     }
 }
 

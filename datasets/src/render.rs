@@ -8,6 +8,21 @@ use svdist_scenes::Scene;
 pub use svdist_renderer::{Frame, RenderSettings, Renderer};
 
 use crate::error::Result;
+use crate::plan::timestamp_us;
+use crate::writer::{PoseJson, VehicleData};
+
+/// The ego vehicle's data at time `t` of a scene: timestamp, speed, pose, and its body's id.
+pub fn vehicle_at(scene: &Scene, t: f64) -> VehicleData {
+    let trajectory = &scene.ego.trajectory;
+    VehicleData {
+        timestamp: timestamp_us(t),
+        ego_speed: trajectory.speed_at(t) * 3.6,
+        ego_pose: Some(PoseJson::from_pose(&trajectory.pose_at(t))),
+        sequence: None,
+        frame: None,
+        ego_body_instance: scene.ego_body().map(|b| scene.instances[b].id),
+    }
+}
 
 /// Renders what the camera of `calibration` (its extrinsic: camera → vehicle) sees from the
 /// scene's ego vehicle at time `t`.

@@ -6,9 +6,12 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use burn::prelude::Device;
 use svdist_datasets::Split;
+use svdist_datasets::online::{OnlineConfig, OnlineSource};
+use svdist_datasets::{GenerateConfig, Overrides, Preset, SampleSource};
+use svdist_trainer::model::CameraInput;
 use svdist_trainer::model::EncoderKind;
 use svdist_trainer::self_supervised::{Mode, PoseSource};
-use svdist_trainer::training::{TrainConfig, train};
+use svdist_trainer::training::{TrainConfig, train, train_from};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum ModeArg {
@@ -116,11 +119,50 @@ impl DeviceKind {
     }
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CameraInputArg {
+    /// Zeros: the baseline.
+    None,
+    /// The camera geometry tensor C_t.
+    Ct,
+    /// The exact unit ray of each pixel.
+    Rays,
+}
+
+impl From<CameraInputArg> for CameraInput {
+    fn from(c: CameraInputArg) -> CameraInput {
+        match c {
+            CameraInputArg::None => CameraInput::None,
+            CameraInputArg::Ct => CameraInput::Ct,
+            CameraInputArg::Rays => CameraInput::Rays,
+        }
+    }
+}
+
 #[derive(clap::Args)]
 pub struct TrainArgs {
     /// A dataset written by `svdist generate` (its train split is used).
+    #[arg(long, required_unless_present = "online", conflicts_with = "online")]
+    pub data: Option<PathBuf>,
+    /// Train on images rendered while training runs, a fresh lens from the training region of
+    /// lens space for every image; nothing is written but the run folder.
     #[arg(long)]
-    pub data: PathBuf,
+    pub online: bool,
+    /// With --online: the world to render (a `svdist generate` config: scenes, mounts, render
+    /// settings, `lenses.space`), over --world-preset.
+    #[arg(long, requires = "online")]
+    pub world: Option<PathBuf>,
+    /// With --online: the generate preset the world starts from.
+    #[arg(long, requires = "online", default_value = "default", value_parser = ["default", "tiny"])]
+    pub world_preset: String,
+    /// With --online: scenes held at once, and the steps after which they are replaced.
+    #[arg(long, requires = "online", default_value_t = 8)]
+    pub pool: usize,
+    #[arg(long, requires = "online", default_value_t = 25)]
+    pub renew_every: usize,
+    /// What the camera channels carry (default: the config's, else ct).
+    #[arg(long, value_enum, conflicts_with = "no_camera_tensor")]
+    pub camera_input: Option<CameraInputArg>,
     /// The run folder: config, metrics log, checkpoints.
     #[arg(long)]
     pub out: PathBuf,
@@ -166,7 +208,10 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
         None => TrainConfig::default(),
     };
     if args.no_camera_tensor {
-        config.model.camera_tensor = false;
+        config.model = config.model.with_camera_input(CameraInput::None);
+    }
+    if let Some(c) = args.camera_input {
+        config.model = config.model.with_camera_input(c.into());
     }
     if let Some(s) = args.steps {
         config.steps = s;
@@ -184,7 +229,33 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
         config.model.base_channels = c;
     }
     args.objective.apply(&mut config);
-    let summary = train(&args.data, &args.out, &config, args.resume, &args.device.device())?;
+    let device = args.device.device();
+    let summary = match &args.data {
+        Some(data) => train(data, &args.out, &config, args.resume, &device)?,
+        None => {
+            let preset: Preset = args.world_preset.parse()?;
+            let world = GenerateConfig::load(preset, args.world.as_deref(), &Overrides::default())?;
+            let (pool, renew_every) = (args.pool, args.renew_every);
+            let open = move |c: &TrainConfig| {
+                let mut online = OnlineConfig::new(world, c.width, c.height, c.seed);
+                online.neighbours = c.mode != Mode::Supervised;
+                online.pool = pool;
+                online.renew_every = renew_every;
+                let source = OnlineSource::new(online).map_err(|e| svdist_trainer::TrainError::Data(e.to_string()))?;
+                Ok(Box::new(source) as Box<dyn SampleSource>)
+            };
+            let bars = indicatif::MultiProgress::new();
+            train_from(
+                &args.out,
+                &config,
+                args.resume,
+                &device,
+                std::path::Path::new(""),
+                open,
+                &bars,
+            )?
+        }
+    };
     println!(
         "trained {} steps in {:.0} s; final loss {:.4}; run in {}",
         summary.steps,
@@ -281,6 +352,59 @@ pub fn run_predict(args: &PredictArgs) -> Result<()> {
 pub enum ExperimentCommand {
     /// Train with and without C_t on the train lenses, test on seen and unseen lenses, report.
     Generalisation(GeneralisationArgs),
+    /// Camera input (none, ct, rays) × number of training lenses (N, and online) × seeds, tested
+    /// on the training region, an interpolation band and an extrapolation shell of lens space.
+    LensDiversity(LensDiversityArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DiversityPresetArg {
+    /// Seconds: a smoke run.
+    Tiny,
+    /// About an hour on two CPU cores.
+    Cpu,
+    /// For a GPU machine.
+    Full,
+}
+
+#[derive(clap::Args)]
+pub struct LensDiversityArgs {
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub preset: DiversityPresetArg,
+    /// Where the datasets, the runs and the report go (everything is resumable).
+    #[arg(long, default_value = "experiments/lens-diversity")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub steps: Option<usize>,
+    #[arg(long)]
+    pub seeds: Option<usize>,
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub device: DeviceKind,
+}
+
+fn run_lens_diversity(args: &LensDiversityArgs) -> Result<()> {
+    use crate::experiment::lens_diversity::{DiversityPreset, run_lens_diversity};
+    let mut settings = match args.preset {
+        DiversityPresetArg::Tiny => DiversityPreset::Tiny,
+        DiversityPresetArg::Cpu => DiversityPreset::Cpu,
+        DiversityPresetArg::Full => DiversityPreset::Full,
+    }
+    .settings();
+    if let Some(s) = args.steps {
+        settings.train.steps = s;
+        settings.train.checkpoint_every = settings.train.checkpoint_every.min(s);
+    }
+    if let Some(n) = args.seeds {
+        settings.seeds = n;
+    }
+    let report = run_lens_diversity(&args.out, &settings, &args.device.device())?;
+    println!(
+        "{}\nreport: {} ({:.0} s)",
+        report.markdown,
+        report.report_path.display(),
+        report.seconds
+    );
+    Ok(())
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -314,8 +438,11 @@ pub struct GeneralisationArgs {
 }
 
 pub fn run_experiment(command: &ExperimentCommand) -> Result<()> {
-    let ExperimentCommand::Generalisation(args) = command;
-    use svdist_trainer::experiment::{ExperimentOptions, ExperimentPreset, run_generalisation};
+    let args = match command {
+        ExperimentCommand::Generalisation(args) => args,
+        ExperimentCommand::LensDiversity(args) => return run_lens_diversity(args),
+    };
+    use crate::experiment::generalisation::{ExperimentOptions, ExperimentPreset, run_generalisation};
     let mut settings = match args.preset {
         PresetArg::Cpu => ExperimentPreset::Cpu,
         PresetArg::Full => ExperimentPreset::Full,

@@ -1,13 +1,15 @@
-//! From the datasets reader to tensors: images normalised, ground truth, validity, and C_t at
-//! every scale the network needs, computed exactly from each sample's calibration; for
+//! From samples (of any [`svdist_datasets::SampleSource`]) to tensors: images normalised, ground
+//! truth, validity, and the camera input at every scale the network needs, computed exactly from
+//! each sample's calibration; for
 //! self-supervised training also the neighbouring frames, the ego motion, semantic labels and
 //! the ego mask.
 
 use burn::prelude::*;
-use svdist_camera::{Camera, CameraName, CameraTensor, Pose};
+use svdist_camera::{Camera, CameraName, Pose};
 use svdist_datasets::reader::NeighbourMotion;
 use svdist_datasets::{Dataset, Entry, LoadOptions, Sample};
 
+use crate::camera_input::{CameraInput, camera_channels};
 use crate::error::TrainError;
 use crate::model::{CT_CHANNELS, CameraTensors, SIZE_MULTIPLE};
 
@@ -23,7 +25,7 @@ pub struct Item {
     pub lens: Option<usize>,
     /// `[3][h][w]`, normalised.
     pub image: Vec<f32>,
-    /// C_t at 1/2^k of the size, k = 0..=4, each `[6][h/2^k][w/2^k]`.
+    /// The camera input at 1/2^k of the size, k = 0..=4, each `[6][h/2^k][w/2^k]`.
     pub ct: [Vec<f32>; 5],
     /// Metres, 0 where not valid.
     pub distance: Vec<f32>,
@@ -68,6 +70,8 @@ pub struct ItemOptions {
     /// t − 1 and t + 1, with the ego motion.
     pub neighbours: bool,
     pub semantics: bool,
+    /// What the camera channels carry.
+    pub camera_input: CameraInput,
 }
 
 pub fn check_size(width: u32, height: u32) -> Result<(), TrainError> {
@@ -77,17 +81,6 @@ pub fn check_size(width: u32, height: u32) -> Result<(), TrainError> {
         )));
     }
     Ok(())
-}
-
-/// C_t of a lens at the five scales, from the calibration scaled exactly to each.
-pub fn camera_tensors(camera: &Camera) -> Result<[Vec<f32>; 5], TrainError> {
-    let (w, h) = camera.size();
-    let mut out: [Vec<f32>; 5] = Default::default();
-    for (k, slot) in out.iter_mut().enumerate() {
-        let t = CameraTensor::at_size(camera, w >> k, h >> k).map_err(|e| TrainError::Data(e.to_string()))?;
-        *slot = t.data;
-    }
-    Ok(out)
 }
 
 pub fn normalise(rgb: &[u8], width: u32, height: u32) -> Vec<f32> {
@@ -102,7 +95,7 @@ pub fn normalise(rgb: &[u8], width: u32, height: u32) -> Vec<f32> {
 }
 
 impl Item {
-    pub fn from_sample(sample: Sample) -> Result<Item, TrainError> {
+    pub fn from_sample(sample: Sample, input: CameraInput) -> Result<Item, TrainError> {
         let camera = sample.calibration.camera;
         let (w, h) = camera.size();
         let (distance, valid) = match sample.distance {
@@ -131,7 +124,7 @@ impl Item {
             camera: sample.entry.camera,
             lens: sample.entry.lens,
             image: normalise(&sample.image.data, w, h),
-            ct: camera_tensors(&camera)?,
+            ct: camera_channels(&camera, input)?,
             distance,
             valid,
             lens_model: camera,
@@ -144,6 +137,7 @@ impl Item {
 }
 
 /// Reads and resizes entries to the network's size (in parallel): image, C_t and distance.
+/// For another camera input, [`load_items_with`].
 pub fn load_items(dataset: &Dataset, entries: &[&Entry], width: u32, height: u32) -> Result<Vec<Item>, TrainError> {
     load_items_with(dataset, entries, width, height, ItemOptions::default())
 }
@@ -172,7 +166,7 @@ pub fn load_items_with(
             let sample = dataset
                 .load(e, &options)
                 .map_err(|err| TrainError::Data(err.to_string()))?;
-            Item::from_sample(sample)
+            Item::from_sample(sample, what.camera_input)
         })
         .collect()
 }

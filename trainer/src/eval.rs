@@ -96,20 +96,29 @@ pub fn evaluate(
     median_scaling: bool,
     device: &Device,
 ) -> Result<EvalReport, TrainError> {
+    evaluate_filter(run, data, &Filter::split(split), split.as_str(), median_scaling, device)
+}
+
+/// [`evaluate`] on the images `filter` selects; `label` names them in the report (a split's name).
+pub fn evaluate_filter(
+    run: &Path,
+    data: &Path,
+    filter: &Filter,
+    label: &str,
+    median_scaling: bool,
+    device: &Device,
+) -> Result<EvalReport, TrainError> {
     let (config, model) = load_model(run, device)?;
     let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
-    let entries = dataset.select(&Filter::split(split));
+    let entries = dataset.select(filter);
     if entries.is_empty() {
-        return Err(TrainError::Data(format!(
-            "{}: no images in the {} split",
-            data.display(),
-            split.as_str()
-        )));
+        return Err(TrainError::Data(format!("{}: no images in {label}", data.display())));
     }
     let semantics = model.has_semantics() && dataset.kind == svdist_datasets::DatasetKind::Svdist;
     let what = ItemOptions {
         neighbours: false,
         semantics,
+        camera_input: config.model.input(),
     };
     let items = load_items_with(&dataset, &entries, config.width, config.height, what)?;
     let refs: Vec<&Item> = items.iter().collect();
@@ -136,7 +145,7 @@ pub fn evaluate(
     Ok(EvalReport {
         run: run.to_owned(),
         data: data.to_owned(),
-        split: split.as_str().to_owned(),
+        split: label.to_owned(),
         median_scaling,
         overall: overall.finish(),
         per_camera: per_camera.into_iter().map(|(k, v)| (k, v.finish())).collect(),

@@ -9,7 +9,8 @@ use svdist_camera::{Calibration, CameraName};
 use svdist_datasets::resize::resize_u8;
 use svdist_datasets::writer::decode_png;
 
-use crate::data::{Item, batch, camera_tensors, normalise};
+use crate::camera_input::camera_channels;
+use crate::data::{Item, batch, normalise};
 use crate::error::TrainError;
 use crate::eval::load_model;
 
@@ -48,7 +49,7 @@ pub fn predict(run: &Path, image: &Path, calibration: &Path, device: &Device) ->
         camera: cal.name.parse().unwrap_or(CameraName::FV),
         lens: None,
         image: normalise(&small, nw, nh),
-        ct: camera_tensors(&camera)?,
+        ct: camera_channels(&camera, config.model.input())?,
         distance: vec![0.0; n],
         valid: vec![false; n],
         lens_model: camera,

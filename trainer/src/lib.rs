@@ -1,14 +1,14 @@
 //! Distance networks on svdist datasets, with burn: the SVDistNet-style model with the camera
-//! geometry tensor C_t, its supervised training on exact ground truth, and evaluation.
+//! geometry tensor C_t, its supervised and self-supervised training, and evaluation. It reads
+//! datasets and takes samples from any [`svdist_datasets::SampleSource`]; it never renders.
 
-pub mod chart;
+pub mod camera_input;
 pub mod data;
 pub mod decoder;
 pub mod dynamic_mask;
 pub mod encoder;
 pub mod error;
 pub mod eval;
-pub mod experiment;
 pub mod inference;
 pub mod losses;
 pub mod metrics;

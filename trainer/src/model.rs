@@ -1,9 +1,9 @@
 //! SVDistNet: a shared encoder ([`crate::encoder`]: ResNet-style or SAN's patchwise
 //! self-attention), a distance decoder and, for multi-task training, a semantic decoder whose
 //! features guide the distance decoder through pixel-adaptive convolutions ([`crate::pac`]).
-//! The camera geometry tensor C_t joins the input of every encoder stage and every skip
-//! connection of both decoders. Without C_t the same six channels carry zeros, so both variants
-//! have exactly the same architecture and parameter count.
+//! The camera input ([`crate::camera_input`]: C_t, per-pixel rays, or zeros) joins the input of
+//! every encoder stage and every skip connection of both decoders. Every variant feeds the same
+//! six channels, so all have exactly the same architecture and parameter count.
 
 use burn::prelude::*;
 use burn::tensor::activation::sigmoid;
@@ -14,8 +14,7 @@ use crate::decoder::{Decoder, upsample};
 use crate::encoder::{Encoder, ResnetEncoder};
 use crate::san::SanConfig;
 
-/// Channels of C_t (cc_x, cc_y, a_x, a_y, nc_x, nc_y).
-pub const CT_CHANNELS: usize = 6;
+pub use crate::camera_input::{CAMERA_CHANNELS as CT_CHANNELS, CameraInput, CameraTensors};
 /// The network's input must be divisible by this (five stride-2 stages).
 pub const SIZE_MULTIPLE: u32 = 32;
 /// D = m·σ + n, bounded to [MIN_DISTANCE, MAX_DISTANCE] metres (the paper's implementation details).
@@ -26,10 +25,6 @@ pub const CLASSES: usize = 10;
 /// A fixed offset on the output logit, so that an untrained network starts near 5 m (σ ≈ 0.047)
 /// rather than at the range's middle, 50 m, which no surround-view scene is.
 const LOGIT_OFFSET: f64 = -3.0;
-
-/// C_t at the scales the network needs: index k is the tensor at 1/2^k of the input size,
-/// k = 0..=4, each `[batch, 6, h/2^k, w/2^k]`.
-pub type CameraTensors = [Tensor<4>; 5];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -48,8 +43,12 @@ pub struct ModelConfig {
     pub base_channels: usize,
     /// Blocks per encoder stage (ResNet-18: [2, 2, 2, 2]).
     pub blocks: [usize; 4],
-    /// Feed C_t; when false its channels are zero.
-    pub camera_tensor: bool,
+    /// What the camera channels carry: C_t, per-pixel rays, or zeros.
+    pub camera_input: CameraInput,
+    /// The field's name before `camera_input`, read from older run configs: false means
+    /// `camera_input = none`. Never written.
+    #[serde(default, skip_serializing)]
+    pub camera_tensor: Option<bool>,
     /// A semantic decoder (WoodScape's ten classes), trained jointly.
     pub semantic: bool,
     /// Guide the distance decoder by the semantic features (pixel-adaptive convolutions);
@@ -66,7 +65,8 @@ impl Default for ModelConfig {
             encoder: EncoderKind::Resnet,
             base_channels: 16,
             blocks: [1, 1, 1, 1],
-            camera_tensor: true,
+            camera_input: CameraInput::Ct,
+            camera_tensor: None,
             semantic: false,
             guidance: false,
             san_kernel: 3,
@@ -85,8 +85,22 @@ impl ModelConfig {
     pub fn with_blocks(self, blocks: [usize; 4]) -> Self {
         ModelConfig { blocks, ..self }
     }
-    pub fn with_camera_tensor(self, camera_tensor: bool) -> Self {
-        ModelConfig { camera_tensor, ..self }
+    pub fn with_camera_tensor(self, on: bool) -> Self {
+        self.with_camera_input(if on { CameraInput::Ct } else { CameraInput::None })
+    }
+    pub fn with_camera_input(self, camera_input: CameraInput) -> Self {
+        ModelConfig {
+            camera_input,
+            camera_tensor: None,
+            ..self
+        }
+    }
+    /// The camera input in force, after the legacy `camera_tensor` field.
+    pub fn input(&self) -> CameraInput {
+        match self.camera_tensor {
+            Some(false) => CameraInput::None,
+            _ => self.camera_input,
+        }
     }
     pub fn with_encoder(self, encoder: EncoderKind) -> Self {
         ModelConfig { encoder, ..self }
@@ -139,7 +153,7 @@ impl ModelConfig {
             encoder,
             distance: Decoder::new(c, 1, self.guidance, device),
             semantic: self.semantic.then(|| Decoder::new(c, CLASSES, false, device)),
-            camera_tensor: self.camera_tensor,
+            camera_tensor: self.input() != CameraInput::None,
         }
     }
 }
@@ -149,6 +163,7 @@ pub struct DistanceNet {
     encoder: Encoder,
     distance: Decoder,
     semantic: Option<Decoder>,
+    /// Whether the camera channels reach the network (false: they are zeroed, whatever the data).
     camera_tensor: bool,
 }
 

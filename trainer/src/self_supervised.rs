@@ -129,8 +129,13 @@ impl Trainable {
         let photometric = mode != Mode::Supervised;
         Trainable {
             net: model.init(device),
-            pose: (photometric && ss.pose == PoseSource::Net)
-                .then(|| PoseNet::new(ss.pose_base_channels, model.camera_tensor, device)),
+            pose: (photometric && ss.pose == PoseSource::Net).then(|| {
+                PoseNet::new(
+                    ss.pose_base_channels,
+                    model.input() != crate::model::CameraInput::None,
+                    device,
+                )
+            }),
             weighting: model.semantic.then(|| UncertaintyWeightingConfig::new().init(device)),
             robust: RobustLossConfig::new()
                 .with_alpha(ss.robust_alpha)

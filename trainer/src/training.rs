@@ -1,22 +1,24 @@
 //! The training loop, for every mode ([`Mode`]: supervised on exact ground truth,
 //! self-supervised as the paper, or both): Adam with the paper's step schedule scaled to the run
-//! length, a seeded data order that depends only on (seed, step) so that `--resume` continues
-//! exactly, checkpoints written atomically, and a JSON-lines metrics log.
+//! length, samples from a [`SampleSource`] (a dataset on disk, or images rendered while training
+//! runs) whose step s depends only on (seed, s) so that `--resume` continues exactly, the next
+//! batch prepared on a thread of its own while the step runs, checkpoints written atomically,
+//! and a JSON-lines metrics log.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
 
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use burn::store::{ModuleSnapshot, SafetensorsStore};
-use indicatif::{ProgressBar, ProgressStyle};
-use rand_chacha::ChaCha8Rng;
-use rand_core::{RngCore, SeedableRng};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use svdist_camera::write_atomic;
-use svdist_datasets::{Dataset, Filter, Split};
+use svdist_datasets::{Dataset, DiskSource, Filter, LoadOptions, SampleSource, Split};
 
-use crate::data::{Item, ItemOptions, batch, check_size, load_items_with};
+use crate::data::{Item, batch, check_size};
 use crate::error::TrainError;
 use crate::model::{DistanceNet, ModelConfig};
 use crate::self_supervised::{Mode, SelfSupervisedConfig, StepContext, Trainable, step_loss};
@@ -123,31 +125,12 @@ struct Latest {
 
 #[derive(Debug, Serialize, Deserialize)]
 struct RunConfig {
+    /// The dataset trained on; empty for a run on samples rendered while it trained.
     data: PathBuf,
+    /// The sample stream ([`SampleSource::describe`]): a resumed run must continue the same one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    source: Option<String>,
     train: TrainConfig,
-}
-
-/// The training images' order: batch element j of step s is the (s·b + j)-th image of an
-/// endless sequence of seeded permutations, one per epoch.
-pub fn batch_indices(seed: u64, step: usize, batch_size: usize, n: usize) -> Vec<usize> {
-    (0..batch_size)
-        .map(|j| {
-            let i = step * batch_size + j;
-            let (epoch, pos) = (i / n, i % n);
-            permutation(seed, epoch as u64, n)[pos]
-        })
-        .collect()
-}
-
-fn permutation(seed: u64, epoch: u64, n: usize) -> Vec<usize> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(epoch);
-    let mut p: Vec<usize> = (0..n).collect();
-    for i in (1..n).rev() {
-        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
-        p.swap(i, j);
-    }
-    p
 }
 
 fn json<T: Serialize>(value: &T) -> Vec<u8> {
@@ -289,6 +272,68 @@ pub fn train(
     resume: bool,
     device: &Device,
 ) -> Result<TrainSummary, TrainError> {
+    let open = |config: &TrainConfig| Ok(Box::new(disk_source(data, config)?) as Box<dyn SampleSource>);
+    train_from(run, config, resume, device, data, open, &MultiProgress::new())
+}
+
+/// The train split of a dataset, read at the network's size with what the mode needs.
+pub fn disk_source(data: &Path, config: &TrainConfig) -> Result<DiskSource, TrainError> {
+    let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
+    let entries = dataset.select(&Filter::split(Split::Train));
+    if entries.is_empty() {
+        return Err(TrainError::Data(format!(
+            "{}: no images in the train split",
+            data.display()
+        )));
+    }
+    let svdist = dataset.kind == svdist_datasets::DatasetKind::Svdist;
+    if config.mode != Mode::SelfSupervised && !svdist {
+        return Err(TrainError::Data(format!(
+            "{}: a WoodScape layout has no distance ground truth; train it with --mode self-supervised",
+            data.display()
+        )));
+    }
+    let options = LoadOptions {
+        size: Some((config.width, config.height)),
+        neighbours: config.mode != Mode::Supervised,
+        semantics: config.model.semantic,
+        distance: svdist,
+        // The instance map is only needed to find the own car's body (the ego mask).
+        instances: svdist,
+    };
+    let mut source =
+        DiskSource::load(&dataset, &entries, &options, config.seed).map_err(|e| TrainError::Data(e.to_string()))?;
+    if config.mode != Mode::Supervised {
+        // View synthesis needs a neighbouring frame; WoodScape's release has a previous image for
+        // some images only.
+        let before = source.len();
+        let dropped = source.retain(|s| s.previous.is_some() || s.next.is_some());
+        if source.is_empty() {
+            return Err(TrainError::Data(format!(
+                "{}: no train image has a previous or next frame, so there is nothing to synthesise views from",
+                data.display()
+            )));
+        }
+        if dropped > 0 {
+            eprintln!("{dropped} of {before} train images have no neighbouring frame and are left out");
+        }
+    }
+    Ok(source)
+}
+
+/// Trains on the samples of any source into the run folder `run`. `open` builds the source for
+/// the configuration in force (a resumed run's stored one); `data` is recorded in the run's
+/// config as the dataset trained on (empty for none). The progress bar joins `bars`, so that a
+/// caller's own bar (an experiment's) stays above it.
+pub fn train_from(
+    run: &Path,
+    config: &TrainConfig,
+    resume: bool,
+    device: &Device,
+    data: &Path,
+    open: impl FnOnce(&TrainConfig) -> Result<Box<dyn SampleSource>, TrainError>,
+    bars: &MultiProgress,
+) -> Result<TrainSummary, TrainError> {
     let paths = RunPaths::new(run);
     let (config, start) = if resume && paths.latest().exists() {
         let (_, stored) = run_config(run)?;
@@ -310,53 +355,28 @@ pub fn train(
         (config.clone(), 0)
     };
     config.validate()?;
+    let source = open(&config)?;
+    let described = source.describe();
+    if start > 0 {
+        let stored = stored_source(run)?;
+        if stored.as_ref().is_some_and(|s| *s != described) {
+            return Err(TrainError::Config(format!(
+                "{}: this run trained on `{}`, not `{described}`; resume it with the same data",
+                paths.config().display(),
+                stored.unwrap_or_default()
+            )));
+        }
+    }
     std::fs::create_dir_all(run).map_err(|e| TrainError::io(run, e))?;
     write_atomic(
         &paths.config(),
         &json(&RunConfig {
             data: data.to_owned(),
+            source: Some(described),
             train: config.clone(),
         }),
     )
     .map_err(|e| TrainError::io(paths.config(), e))?;
-
-    let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
-    let entries = dataset.select(&Filter::split(Split::Train));
-    if entries.is_empty() {
-        return Err(TrainError::Data(format!(
-            "{}: no images in the train split",
-            data.display()
-        )));
-    }
-    if config.mode != Mode::SelfSupervised && dataset.kind != svdist_datasets::DatasetKind::Svdist {
-        return Err(TrainError::Data(format!(
-            "{}: a WoodScape layout has no distance ground truth; train it with --mode self-supervised",
-            data.display()
-        )));
-    }
-    let what = ItemOptions {
-        neighbours: config.mode != Mode::Supervised,
-        semantics: config.model.semantic,
-    };
-    let mut items = load_items_with(&dataset, &entries, config.width, config.height, what)?;
-    if config.mode != Mode::Supervised {
-        // View synthesis needs a neighbouring frame; WoodScape's release has a previous image for
-        // some images only.
-        let before = items.len();
-        items.retain(|it| it.previous.is_some() || it.next.is_some());
-        if items.is_empty() {
-            return Err(TrainError::Data(format!(
-                "{}: no train image has a previous or next frame, so there is nothing to synthesise views from",
-                data.display()
-            )));
-        }
-        if items.len() < before {
-            eprintln!(
-                "{} of {before} train images have no neighbouring frame and are left out",
-                before - items.len()
-            );
-        }
-    }
 
     let device = device.clone().autodiff();
     // burn's CPU backend keeps one global generator: the initial weights are reproducible as long
@@ -382,7 +402,7 @@ pub fn train(
         truncate_log(&paths.metrics(), start)?;
     }
 
-    let bar = ProgressBar::new(config.steps as u64).with_position(start as u64);
+    let bar = bars.add(ProgressBar::new(config.steps as u64).with_position(start as u64));
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}]")
             .expect("a valid template"),
@@ -390,52 +410,103 @@ pub fn train(
     let started = Instant::now();
     let mut final_loss = f32::NAN;
     let mut window = Instant::now();
+    // Time the step spent waiting for its batch, over the log window.
+    let mut waited = Duration::ZERO;
     let mut log = Vec::new();
-    for step in start..config.steps {
-        let picked: Vec<&Item> = batch_indices(config.seed, step, config.batch_size, items.len())
-            .into_iter()
-            .map(|i| &items[i])
-            .collect();
-        let b = batch(&picked, &device);
-        let context = StepContext {
-            mode: config.mode,
-            ss: &config.self_supervised,
-            seed: config.seed,
-            step,
-        };
-        let step_loss = step_loss(&model, &picked, b, &context, &device)?;
-        let loss = step_loss.total;
-        let value = scalar(loss.clone())?;
-        if !value.is_finite() {
-            return Err(TrainError::Data(format!("the loss became {value} at step {step}")));
-        }
-        final_loss = value;
-        let grads = GradientsParams::from_grads(loss.backward(), &model);
-        model = optimizer.step(config.learning_rate_at(step), model, grads);
-        let done = step + 1;
-        if done % config.log_every == 0 || done == config.steps {
-            let per_s = (config.log_every * config.batch_size) as f64 / window.elapsed().as_secs_f64();
-            window = Instant::now();
-            bar.set_message(format!("loss {value:.4}  {per_s:.1} img/s"));
-            let mut line = serde_json::json!({"step": done, "loss": value, "lr": config.learning_rate_at(step), "images_per_s": per_s});
-            for (name, part) in &step_loss.parts {
-                line[*name] = serde_json::json!(scalar(part.clone())?);
+    let input = config.model.input();
+    // One batch ahead: the next step's samples are read or rendered, and turned into items, while
+    // this step trains.
+    let (tx, rx) = mpsc::sync_channel::<Result<Vec<Item>, TrainError>>(1);
+    let (steps, batch_size) = (config.steps, config.batch_size);
+    std::thread::scope(|scope| -> Result<(), TrainError> {
+        let mut source = source;
+        scope.spawn(move || {
+            for step in start..steps {
+                let items = source
+                    .batch(step, batch_size)
+                    .map_err(|e| TrainError::Data(e.to_string()))
+                    .and_then(|samples| {
+                        samples
+                            .into_par_iter()
+                            .map(|s| Item::from_sample(s, input))
+                            .collect::<Result<Vec<Item>, TrainError>>()
+                    });
+                let failed = items.is_err();
+                if tx.send(items).is_err() || failed {
+                    break;
+                }
             }
-            log.push(line);
+        });
+        for step in start..config.steps {
+            let asked = Instant::now();
+            let items = rx
+                .recv()
+                .map_err(|_| TrainError::Data(format!("the sample source stopped before step {step}")))??;
+            waited += asked.elapsed();
+            let picked: Vec<&Item> = items.iter().collect();
+            let b = batch(&picked, &device);
+            let context = StepContext {
+                mode: config.mode,
+                ss: &config.self_supervised,
+                seed: config.seed,
+                step,
+            };
+            let step_loss = step_loss(&model, &picked, b, &context, &device)?;
+            let loss = step_loss.total;
+            let value = scalar(loss.clone())?;
+            if !value.is_finite() {
+                return Err(TrainError::Data(format!("the loss became {value} at step {step}")));
+            }
+            final_loss = value;
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optimizer.step(config.learning_rate_at(step), model, grads);
+            let done = step + 1;
+            if done % config.log_every == 0 || done == config.steps {
+                let elapsed = window.elapsed().as_secs_f64();
+                let per_s = (config.log_every * config.batch_size) as f64 / elapsed;
+                let wait_share = waited.as_secs_f64() / elapsed;
+                window = Instant::now();
+                waited = Duration::ZERO;
+                bar.set_message(format!("loss {value:.4}  {per_s:.1} img/s"));
+                let mut line = serde_json::json!({
+                    "step": done,
+                    "loss": value,
+                    "lr": config.learning_rate_at(step),
+                    "images_per_s": per_s,
+                    "data_wait_share": wait_share,
+                });
+                for (name, part) in &step_loss.parts {
+                    line[*name] = serde_json::json!(scalar(part.clone())?);
+                }
+                log.push(line);
+            }
+            if done % config.checkpoint_every == 0 || done == config.steps {
+                append_log(&paths.metrics(), &log)?;
+                log.clear();
+                save_checkpoint(&paths, done, &model, &optimizer)?;
+            }
+            bar.set_position(done as u64);
         }
-        if done % config.checkpoint_every == 0 || done == config.steps {
-            append_log(&paths.metrics(), &log)?;
-            log.clear();
-            save_checkpoint(&paths, done, &model, &optimizer)?;
-        }
-        bar.set_position(done as u64);
-    }
-    bar.finish();
+        Ok(())
+    })?;
+    bar.finish_and_clear();
+    bars.remove(&bar);
     Ok(TrainSummary {
         steps: config.steps,
         final_loss,
         seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+/// The sample stream a run was started on, where its config records one.
+fn stored_source(run: &Path) -> Result<Option<String>, TrainError> {
+    let path = RunPaths::new(run).config();
+    let text = std::fs::read(&path).map_err(|e| TrainError::io(&path, e))?;
+    let rc: RunConfig = serde_json::from_slice(&text).map_err(|e| TrainError::Checkpoint {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    Ok(rc.source)
 }
 
 fn scalar(t: Tensor<1>) -> Result<f32, TrainError> {
@@ -475,20 +546,6 @@ fn truncate_log(path: &Path, step: usize) -> Result<(), TrainError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn data_order_is_a_seeded_sequence_of_permutations() {
-        let n = 10;
-        let epoch0: Vec<usize> = (0..5).flat_map(|s| batch_indices(3, s, 2, n)).collect();
-        let mut sorted = epoch0.clone();
-        sorted.sort();
-        assert_eq!(sorted, (0..10).collect::<Vec<_>>(), "one epoch visits every image once");
-        assert_eq!(batch_indices(3, 7, 2, n), batch_indices(3, 7, 2, n));
-        assert_ne!(
-            epoch0,
-            (0..5).flat_map(|s| batch_indices(4, s, 2, n)).collect::<Vec<_>>()
-        );
-    }
 
     #[test]
     fn schedule_drops_once() {

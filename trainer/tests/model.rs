@@ -3,9 +3,10 @@
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use svdist_camera::{Camera, RadialPoly};
-use svdist_trainer::data::{Item, batch, camera_tensors};
+use svdist_trainer::camera_input::camera_channels;
+use svdist_trainer::data::{Item, batch};
 use svdist_trainer::losses::log_l1;
-use svdist_trainer::model::{DistanceNet, ModelConfig};
+use svdist_trainer::model::{CameraInput, DistanceNet, ModelConfig};
 use svdist_trainer::training::load_weights;
 
 const W: u32 = 64;
@@ -26,7 +27,7 @@ fn item(lens: RadialPoly, seed: u32) -> Item {
         camera: svdist_camera::CameraName::FV,
         lens: Some(0),
         image,
-        ct: camera_tensors(&camera).unwrap(),
+        ct: camera_channels(&camera, CameraInput::Ct).unwrap(),
         distance,
         valid: vec![true; n],
         lens_model: camera,
@@ -75,6 +76,32 @@ fn camera_tensor_reaches_the_output_only_when_switched_on() {
         let diff = ya.iter().zip(&yb).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
         assert_eq!(diff > 1e-5, should_differ, "C_t {on}: max output difference {diff}");
     }
+}
+
+#[test]
+fn every_camera_input_starts_from_the_same_weights() {
+    let _serial = serial();
+    let device = Device::flex();
+    let mut it = item(RadialPoly::WOODSCAPE_FRONT, 0);
+    // With the camera channels zero, networks of the same weights give the same output; any
+    // weight drawn differently (another architecture, another draw order) changes it.
+    it.ct = camera_channels(&it.lens_model, CameraInput::None).unwrap();
+    let outputs: Vec<Vec<f32>> = CameraInput::ALL
+        .into_iter()
+        .map(|input| {
+            device.seed(3);
+            let model = ModelConfig::new()
+                .with_base_channels(8)
+                .with_camera_input(input)
+                .init(&device);
+            output(&model, &it, &device)
+        })
+        .collect();
+    assert_eq!(outputs[0], outputs[1], "none and ct");
+    assert_eq!(outputs[0], outputs[2], "none and rays");
+    device.seed(4);
+    let other = ModelConfig::new().with_base_channels(8).init(&device);
+    assert_ne!(output(&other, &it, &device), outputs[0], "another seed, other weights");
 }
 
 #[test]

@@ -10,13 +10,13 @@ use burn::prelude::Device;
 use svdist_camera::{CameraName, write_atomic};
 use svdist_datasets::{Dataset, Filter, GenerateConfig, GenerateOptions, Overrides, Preset, Split, generate};
 
-use crate::data::load_items;
-use crate::error::TrainError;
-use crate::eval::{EvalReport, evaluate, load_model, predict_items};
-use crate::metrics::DistanceMetrics;
-use crate::model::ModelConfig;
-use crate::self_supervised::Mode;
-use crate::training::{TrainConfig, latest_checkpoint, train};
+use svdist_trainer::TrainError;
+use svdist_trainer::data::{ItemOptions, load_items_with};
+use svdist_trainer::eval::{EvalReport, evaluate, load_model, predict_items};
+use svdist_trainer::metrics::DistanceMetrics;
+use svdist_trainer::model::ModelConfig;
+use svdist_trainer::self_supervised::Mode;
+use svdist_trainer::training::{TrainConfig, latest_checkpoint, train};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ExperimentPreset {
@@ -109,7 +109,7 @@ const SPLITS: [(&str, Split); 2] = [
     ("unseen lenses (test_unseen)", Split::TestUnseen),
 ];
 
-pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> Result<ExperimentReport, TrainError> {
+pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> anyhow::Result<ExperimentReport> {
     let started = Instant::now();
     let s = &options.settings;
     let data = match &options.data {
@@ -152,7 +152,7 @@ pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> Resul
                 .join(name.replace(' ', "_"));
             let mut config = s.train.clone();
             config.seed = seed;
-            config.model.camera_tensor = *camera_tensor;
+            config.model = config.model.with_camera_tensor(*camera_tensor);
             let done = latest_checkpoint(&run)
                 .map(|(step, _)| step >= config.steps)
                 .unwrap_or(false);
@@ -304,7 +304,7 @@ fn table(cells: &BTreeMap<(usize, usize, usize, String), Cell>, q: usize) -> Str
 /// Abs Rel per camera and over all, as the table has it: with / without C_t side by side, seen
 /// lenses then unseen. `q` is the scaling charted; for self-supervised runs the median-scaled
 /// one, since their metric scale mostly measures the pose's scale, not the lens generalisation.
-fn chart(cells: &BTreeMap<(usize, usize, usize, String), Cell>, q: usize, path: &Path) -> Result<(), TrainError> {
+fn chart(cells: &BTreeMap<(usize, usize, usize, String), Cell>, q: usize, path: &Path) -> anyhow::Result<()> {
     let mut groups = Vec::new();
     for cam in CameraName::ALL.iter().map(|c| c.as_str()).chain(["all"]) {
         let mut bars = Vec::new();
@@ -315,10 +315,10 @@ fn chart(cells: &BTreeMap<(usize, usize, usize, String), Cell>, q: usize, path: 
                     .get(&(q, v, k, cam.to_owned()))
                     .map_or((f64::NAN, 0.0), |cell| cell.stat(|m| m.abs_rel));
                 let label = format!("{variant}, {split}");
-                bars.push(crate::chart::Bar { label, mean, spread });
+                bars.push(super::chart::Bar { label, mean, spread });
             }
         }
-        groups.push(crate::chart::Group {
+        groups.push(super::chart::Group {
             name: cam.to_owned(),
             bars,
         });
@@ -328,12 +328,12 @@ fn chart(cells: &BTreeMap<(usize, usize, usize, String), Cell>, q: usize, path: 
     } else {
         "Abs Rel, lower is better"
     };
-    crate::chart::bar_chart(title, "Abs Rel", &groups, path)
+    super::chart::bar_chart(title, "Abs Rel", &groups, path)
 }
 
 /// The first unseen-lens image of each camera: RGB, ground truth, and the prediction of each
 /// variant, colour-mapped 0–40 m, one row per camera.
-fn samples(data: &Path, runs: &[PathBuf], out: &Path, device: &Device) -> Result<(), TrainError> {
+fn samples(data: &Path, runs: &[PathBuf], out: &Path, device: &Device) -> anyhow::Result<()> {
     let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
     let mut picked = Vec::new();
     for cam in CameraName::ALL {
@@ -349,7 +349,11 @@ fn samples(data: &Path, runs: &[PathBuf], out: &Path, device: &Device) -> Result
     let Some(first_run) = runs.first() else { return Ok(()) };
     let (config, _) = load_model(first_run, device)?;
     let (w, h) = (config.width as usize, config.height as usize);
-    let items = load_items(&dataset, &picked, config.width, config.height)?;
+    let what = ItemOptions {
+        camera_input: config.model.input(),
+        ..Default::default()
+    };
+    let items = load_items_with(&dataset, &picked, config.width, config.height, what)?;
     let refs: Vec<_> = items.iter().collect();
     let mut preds = Vec::new();
     for run in runs {
@@ -384,5 +388,5 @@ fn samples(data: &Path, runs: &[PathBuf], out: &Path, device: &Device) -> Result
         }
     }
     let png = svdist_datasets::writer::encode_rgb_png((columns * w) as u32, (items.len() * h) as u32, &sheet);
-    write_atomic(out, &png).map_err(|e| TrainError::io(out, e))
+    Ok(write_atomic(out, &png).map_err(|e| TrainError::io(out, e))?)
 }
