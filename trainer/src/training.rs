@@ -358,8 +358,10 @@ pub fn train_from(
     let source = open(&config)?;
     let described = source.describe();
     if start > 0 {
+        // A dataset may be reached by another path on resume; a rendered stream must be the same.
         let stored = stored_source(run)?;
-        if stored.as_ref().is_some_and(|s| *s != described) {
+        let online = |s: &str| s.starts_with("online");
+        if stored.as_ref().is_some_and(|s| *s != described && (online(s) || online(&described))) {
             return Err(TrainError::Config(format!(
                 "{}: this run trained on `{}`, not `{described}`; resume it with the same data",
                 paths.config().display(),
@@ -419,6 +421,8 @@ pub fn train_from(
     let (tx, rx) = mpsc::sync_channel::<Result<Vec<Item>, TrainError>>(1);
     let (steps, batch_size) = (config.steps, config.batch_size);
     std::thread::scope(|scope| -> Result<(), TrainError> {
+        // Owned here, so that leaving early (an error) closes the queue and the producer ends.
+        let rx = rx;
         let mut source = source;
         scope.spawn(move || {
             for step in start..steps {
