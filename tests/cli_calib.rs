@@ -1,14 +1,7 @@
 //! `svdist calib` as a user runs it.
 
-use std::process::Command;
-
-fn svdist(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_svdist"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap()
-}
+mod common;
+use common::svdist;
 
 #[test]
 fn calib_describes_woodscape_front() {

@@ -8,23 +8,8 @@ use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-fn svdist(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_svdist"))
-        .args(args)
-        .env("NODEVICE_SELECT", "1")
-        .output()
-        .unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn scratch(name: &str) -> tempfile::TempDir {
-    let base = Path::new(env!("CARGO_TARGET_TMPDIR")).join("svdist-cli-tests");
-    std::fs::create_dir_all(&base).unwrap();
-    tempfile::Builder::new().prefix(name).tempdir_in(base).unwrap()
-}
+mod common;
+use common::{scratch, stderr, svdist};
 
 /// A clean `--preset tiny` run, once per run of this file.
 fn clean() -> &'static Path {

@@ -3,15 +3,9 @@
 //! reports the same numbers.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn svdist(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_svdist"))
-        .args(args)
-        .env("NODEVICE_SELECT", "1")
-        .output()
-        .unwrap()
-}
+mod common;
+use common::{scratch, svdist};
 
 fn png_size(path: &Path) -> (u32, u32) {
     let bytes = std::fs::read(path).unwrap();
@@ -22,12 +16,7 @@ fn png_size(path: &Path) -> (u32, u32) {
 
 #[test]
 fn a_tiny_sweep_runs_end_to_end_and_resumes() {
-    let base = Path::new(env!("CARGO_TARGET_TMPDIR")).join("svdist-cli-tests");
-    std::fs::create_dir_all(&base).unwrap();
-    let dir = tempfile::Builder::new()
-        .prefix("lens-diversity")
-        .tempdir_in(base)
-        .unwrap();
+    let dir = scratch("lens-diversity");
     let out = dir.path().join("sweep");
     let args = [
         "experiment",

@@ -414,3 +414,96 @@ fn ray_table_matches_unproject() {
     let t = RayTable::new(&bent);
     assert!(t.get(0, 0).is_none() && t.get(640, 483).is_some());
 }
+
+#[test]
+fn ray_channels_are_the_exact_unit_rays_of_pixel_centres() {
+    for (name, cam) in lenses() {
+        // Small, so that every pixel is checked.
+        let cam = cam.resized(160, 121).unwrap();
+        let (w, h) = cam.size();
+        let plane = (w * h) as usize;
+        let data = ray_channels(&cam);
+        assert_eq!(data.len(), 3 * plane, "{name}");
+        let mut valid = 0;
+        for v in 0..h {
+            for u in 0..w {
+                let i = (v * w + u) as usize;
+                let px = DVec2::new(u as f64, v as f64);
+                let ray = DVec3::new(data[i] as f64, data[plane + i] as f64, data[2 * plane + i] as f64);
+                let Some(exact) = cam.unproject(px) else {
+                    assert_eq!(ray, DVec3::ZERO, "{name}: pixel {px} beyond θ_max has a ray");
+                    continue;
+                };
+                valid += 1;
+                assert!(
+                    (ray.length() - 1.0).abs() < 1e-6,
+                    "{name}: |ray| {} at {px}",
+                    ray.length()
+                );
+                assert!((ray - exact).length() < 1e-6, "{name}: ray {ray} ≠ {exact} at {px}");
+                // The f64 ray re-projects exactly; the stored f32 one within its rounding
+                // (~6e-8 rad) times the lens's scale (pixels per radian).
+                let back = cam.project(exact).unwrap();
+                assert!((back - px).length() < 1e-6, "{name}: {px} re-projects to {back}");
+                if let Some(back) = cam.project(ray) {
+                    assert!(
+                        (back - px).length() < 1e-3,
+                        "{name}: f32 ray of {px} re-projects to {back}"
+                    );
+                }
+            }
+        }
+        assert!(valid > 0, "{name}: no pixel has a ray");
+        if cam.covers_image() {
+            assert_eq!(
+                valid, plane,
+                "{name}: a lens that covers its image leaves pixels without rays"
+            );
+        }
+    }
+}
+
+#[test]
+fn ray_channels_are_zero_where_the_lens_ends() {
+    // A lens whose polynomial turns over inside its image: the corners are beyond θ_max.
+    let bent = Camera::new(
+        RadialPoly {
+            k4: -60.0,
+            ..RadialPoly::WOODSCAPE_FRONT
+        }
+        .resized(160, 121),
+    )
+    .unwrap();
+    assert!(!bent.covers_image());
+    let (w, h) = bent.size();
+    let plane = (w * h) as usize;
+    let data = ray_channels(&bent);
+    let at = |c: usize, u: u32, v: u32| data[c * plane + (v * w + u) as usize];
+    for (u, v) in [(0, 0), (w - 1, 0), (0, h - 1), (w - 1, h - 1)] {
+        assert!(bent.unproject(DVec2::new(u as f64, v as f64)).is_none());
+        assert_eq!([at(0, u, v), at(1, u, v), at(2, u, v)], [0.0; 3], "corner ({u}, {v})");
+    }
+    let c = bent.principal_point().round();
+    let (u, v) = (c.x as u32, c.y as u32);
+    assert!(at(2, u, v) > 0.99, "the centre looks forward");
+}
+
+#[test]
+fn ray_channel_order_is_x_y_z() {
+    let cam = Camera::new(Pinhole {
+        fx: 100.0,
+        fy: 100.0,
+        cx: 0.0,
+        cy: 0.0,
+        width: 3,
+        height: 2,
+    })
+    .unwrap();
+    let data = ray_channels(&cam);
+    // Pixel (2, 1): ray ∝ (0.02, 0.01, 1).
+    let n = DVec3::new(0.02, 0.01, 1.0).normalize();
+    let i = 5;
+    for (c, want) in [n.x, n.y, n.z].into_iter().enumerate() {
+        assert!((data[c * 6 + i] as f64 - want).abs() < 1e-7, "{}", RAY_CHANNELS[c]);
+    }
+}

@@ -291,3 +291,51 @@ impl Plan {
 pub fn timestamp_us(t: f64) -> i64 {
     (t * 1e6).round() as i64
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Overrides, Preset, nominal_lens};
+    use svdist_camera::{Intrinsics, LensRegion};
+
+    fn region_of(set: &LensSet, config: &GenerateConfig) -> Option<LensRegion> {
+        let Intrinsics::RadialPoly(lens) = set.camera.intrinsics() else {
+            panic!("lens sets are radial polynomials")
+        };
+        config.lens_space().region_of(&nominal_lens(), lens)
+    }
+
+    #[test]
+    fn lens_sets_come_from_the_region_the_config_names() {
+        let toml = "[lenses]\ncount = 16\nregion = \"interpolation\"\nspace = { extrapolation = [1.2, 1.5] }\n";
+        let config = GenerateConfig::from_toml_str(Preset::Tiny, toml, "test.toml").unwrap();
+        assert_eq!(config.lens_space().extrapolation, [1.2, 1.5]);
+        assert_eq!(config.lens_space().focal_scale, 0.2, "unset keys keep their defaults");
+        let plan = Plan::new(&config).unwrap();
+        assert_eq!(plan.lens_sets.len(), 16);
+        for set in &plan.lens_sets {
+            // Scaled to the dataset's size, the lens keeps its region.
+            assert_eq!(set.camera.size(), (320, 242));
+            assert_eq!(
+                region_of(set, &config),
+                Some(LensRegion::Interpolation),
+                "set {}",
+                set.id
+            );
+        }
+        // The manifest records the region, so every reader knows what the lenses are.
+        let manifest = String::from_utf8(plan.manifest().to_bytes()).unwrap();
+        assert!(manifest.contains("\"region\": \"interpolation\""));
+
+        // Without `region` the sets are the spread's, and the manifest says nothing of regions.
+        let plain = GenerateConfig::load(Preset::Tiny, None, &Overrides::default()).unwrap();
+        let manifest = String::from_utf8(Plan::new(&plain).unwrap().manifest().to_bytes()).unwrap();
+        assert!(!manifest.contains("region") && !manifest.contains("\"space\""));
+
+        let bad = "[lenses]\nregion = \"interpolation\"\nspace = { interpolation = [0.7, 0.5] }\n";
+        let e = GenerateConfig::from_toml_str(Preset::Tiny, bad, "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad.toml") && e.contains("lenses.space"), "{e}");
+    }
+}

@@ -150,16 +150,17 @@ pub struct TrainArgs {
     pub online: bool,
     /// With --online: the world to render (a `svdist generate` config: scenes, mounts, render
     /// settings, `lenses.space`), over --world-preset.
-    #[arg(long, requires = "online")]
+    #[arg(long)]
     pub world: Option<PathBuf>,
-    /// With --online: the generate preset the world starts from.
-    #[arg(long, requires = "online", default_value = "default", value_parser = ["default", "tiny"])]
-    pub world_preset: String,
-    /// With --online: scenes held at once, and the steps after which they are replaced.
-    #[arg(long, requires = "online", default_value_t = 8)]
-    pub pool: usize,
-    #[arg(long, requires = "online", default_value_t = 25)]
-    pub renew_every: usize,
+    /// With --online: the generate preset the world starts from [default: default].
+    #[arg(long, value_parser = ["default", "tiny"])]
+    pub world_preset: Option<String>,
+    /// With --online: scenes held at once [default: 8].
+    #[arg(long)]
+    pub pool: Option<usize>,
+    /// With --online: the steps after which every scene of the pool is replaced [default: 25].
+    #[arg(long)]
+    pub renew_every: Option<usize>,
     /// What the camera channels carry (default: the config's, else ct).
     #[arg(long, value_enum, conflicts_with = "no_camera_tensor")]
     pub camera_input: Option<CameraInputArg>,
@@ -200,6 +201,14 @@ pub fn parse_size(text: &str) -> Result<(u32, u32)> {
 }
 
 pub fn run_train(args: &TrainArgs) -> Result<()> {
+    // (clap's `requires` cannot name a plain flag: a flag is always "present" with its default.)
+    let online_only =
+        args.world.is_some() || args.world_preset.is_some() || args.pool.is_some() || args.renew_every.is_some();
+    if online_only && !args.online {
+        bail!(
+            "--world, --world-preset, --pool and --renew-every describe the images of --online training; pass --online"
+        );
+    }
     let mut config = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
@@ -233,14 +242,14 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
     let summary = match &args.data {
         Some(data) => train(data, &args.out, &config, args.resume, &device)?,
         None => {
-            let preset: Preset = args.world_preset.parse()?;
+            let preset: Preset = args.world_preset.as_deref().unwrap_or("default").parse()?;
             let world = GenerateConfig::load(preset, args.world.as_deref(), &Overrides::default())?;
             let (pool, renew_every) = (args.pool, args.renew_every);
             let open = move |c: &TrainConfig| {
                 let mut online = OnlineConfig::new(world, c.width, c.height, c.seed);
                 online.neighbours = c.mode != Mode::Supervised;
-                online.pool = pool;
-                online.renew_every = renew_every;
+                online.pool = pool.unwrap_or(online.pool);
+                online.renew_every = renew_every.unwrap_or(online.renew_every);
                 let source = OnlineSource::new(online).map_err(|e| svdist_trainer::TrainError::Data(e.to_string()))?;
                 Ok(Box::new(source) as Box<dyn SampleSource>)
             };

@@ -59,6 +59,26 @@ pub fn bar_chart(title: &str, y_label: &str, groups: &[Group], path: &Path) -> a
     write_atomic(path, &png).with_context(|| format!("{}: writing the chart", path.display()))
 }
 
+/// The legend of the series drawn so far, in the chart's upper right corner.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font(("sans-serif", 14))
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+}
+
 /// Registers the first system font found as plotters' "sans-serif", once per process; whether
 /// text can be drawn.
 fn font_loaded() -> bool {
@@ -181,13 +201,7 @@ fn render(
             }
         }
         if text && bars > 0 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font(("sans-serif", 14))
-                .background_style(WHITE.mix(0.9))
-                .border_style(BLACK)
-                .draw()?;
+            legend(&mut chart)?;
         }
         root.present()?;
     }
@@ -405,13 +419,7 @@ fn render_lines(
                 }
             }
             if text && k == 0 && series > 0 {
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .label_font(("sans-serif", 14))
-                    .background_style(WHITE.mix(0.9))
-                    .border_style(BLACK)
-                    .draw()?;
+                legend(&mut chart)?;
             }
         }
         root.present()?;

@@ -234,7 +234,10 @@ pub fn run_lens_diversity(out: &Path, settings: &DiversitySettings, device: &Dev
     if s.lenses.is_empty() || s.inputs.is_empty() || s.seeds == 0 {
         bail!("the sweep needs at least one lens count, one camera input and one seed");
     }
-    if s.lenses.iter().flatten().any(|&n| n == 0 || n % 4 != 0) || s.test_lenses == 0 || s.test_lenses % 4 != 0 {
+    if s.lenses.iter().flatten().any(|&n| n == 0 || !n.is_multiple_of(4))
+        || s.test_lenses == 0
+        || !s.test_lenses.is_multiple_of(4)
+    {
         bail!("lens counts must be positive multiples of 4 (each pose has as many)");
     }
     s.train.validate()?;
@@ -431,7 +434,7 @@ fn values(
     input: CameraInput,
     set: usize,
     camera: Option<&str>,
-    metric: fn(&DistanceMetrics) -> f64,
+    metric: Metric,
 ) -> Vec<f64> {
     let mut runs: Vec<&RunResult> = results.iter().filter(|r| r.lenses == n && r.input == input).collect();
     runs.sort_by_key(|r| r.seed);
@@ -446,7 +449,10 @@ fn values(
         .collect()
 }
 
-const METRICS: [(&str, fn(&DistanceMetrics) -> f64); 7] = [
+/// Reads one metric of a result.
+type Metric = fn(&DistanceMetrics) -> f64;
+
+const METRICS: [(&str, Metric); 7] = [
     ("Abs Rel ↓", |m| m.abs_rel),
     ("Sq Rel ↓", |m| m.sq_rel),
     ("RMSE ↓", |m| m.rmse),

@@ -247,13 +247,17 @@ pub fn latest_checkpoint(run: &Path) -> Result<(usize, PathBuf), TrainError> {
 
 /// The training configuration a run was started with.
 pub fn run_config(run: &Path) -> Result<(PathBuf, TrainConfig), TrainError> {
+    let rc = read_run_config(run)?;
+    Ok((rc.data, rc.train))
+}
+
+fn read_run_config(run: &Path) -> Result<RunConfig, TrainError> {
     let path = RunPaths::new(run).config();
     let text = std::fs::read(&path).map_err(|e| TrainError::io(&path, e))?;
-    let rc: RunConfig = serde_json::from_slice(&text).map_err(|e| TrainError::Checkpoint {
+    serde_json::from_slice(&text).map_err(|e| TrainError::Checkpoint {
         path: path.clone(),
         message: e.to_string(),
-    })?;
-    Ok((rc.data, rc.train))
+    })
 }
 
 pub struct TrainSummary {
@@ -361,7 +365,10 @@ pub fn train_from(
         // A dataset may be reached by another path on resume; a rendered stream must be the same.
         let stored = stored_source(run)?;
         let online = |s: &str| s.starts_with("online");
-        if stored.as_ref().is_some_and(|s| *s != described && (online(s) || online(&described))) {
+        if stored
+            .as_ref()
+            .is_some_and(|s| *s != described && (online(s) || online(&described)))
+        {
             return Err(TrainError::Config(format!(
                 "{}: this run trained on `{}`, not `{described}`; resume it with the same data",
                 paths.config().display(),
@@ -504,13 +511,7 @@ pub fn train_from(
 
 /// The sample stream a run was started on, where its config records one.
 fn stored_source(run: &Path) -> Result<Option<String>, TrainError> {
-    let path = RunPaths::new(run).config();
-    let text = std::fs::read(&path).map_err(|e| TrainError::io(&path, e))?;
-    let rc: RunConfig = serde_json::from_slice(&text).map_err(|e| TrainError::Checkpoint {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    Ok(rc.source)
+    Ok(read_run_config(run)?.source)
 }
 
 fn scalar(t: Tensor<1>) -> Result<f32, TrainError> {

@@ -1,0 +1,33 @@
+//! What every CLI test needs: the binary, run as a user runs it, and scratch folders under
+//! cargo's target directory.
+
+#![allow(dead_code)] // each test file uses its own part
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// `svdist ARGS` in `dir`, with Mesa's device-selection warning silenced.
+pub fn svdist_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_svdist"))
+        .args(args)
+        .current_dir(dir)
+        .env("NODEVICE_SELECT", "1")
+        .output()
+        .unwrap()
+}
+
+/// `svdist ARGS` in the repository root.
+pub fn svdist(args: &[&str]) -> Output {
+    svdist_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A fresh folder, removed when dropped.
+pub fn scratch(name: &str) -> tempfile::TempDir {
+    let base = Path::new(env!("CARGO_TARGET_TMPDIR")).join("svdist-cli-tests");
+    std::fs::create_dir_all(&base).unwrap();
+    tempfile::Builder::new().prefix(name).tempdir_in(base).unwrap()
+}
