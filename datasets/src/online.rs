@@ -153,6 +153,10 @@ fn scene_of(config: &OnlineConfig, index: u64) -> (SceneKind, u64) {
 pub struct OnlineSource {
     config: OnlineConfig,
     scene_configs: Vec<(SceneKind, SceneConfig)>,
+    /// A digest of the world's config, for [`SampleSource::describe`].
+    world: u64,
+    /// The step at which the producer stops rendering ahead.
+    end: usize,
     producer: Option<Producer>,
 }
 
@@ -173,9 +177,13 @@ impl OnlineSource {
             .into_iter()
             .map(|k| Ok((k, config.world.scene_config(k)?)))
             .collect::<Result<_>>()?;
+        let world = toml::to_string(&config.world)
+            .map_err(|e| DatasetError::config("online", "world", format!("does not serialise: {e}")))?;
         Ok(OnlineSource {
+            world: fnv1a(world.as_bytes()),
             config,
             scene_configs,
+            end: usize::MAX,
             producer: None,
         })
     }
@@ -192,7 +200,8 @@ impl OnlineSource {
             scene_configs: self.scene_configs.clone(),
             pool: (0..self.config.pool).map(|_| None).collect(),
         };
-        let handle = std::thread::spawn(move || worker.run(step, batch_size, tx));
+        let end = self.end;
+        let handle = std::thread::spawn(move || worker.run(step..end, batch_size, tx));
         self.producer = Some(Producer {
             next: (step, batch_size),
             rx,
@@ -200,19 +209,25 @@ impl OnlineSource {
         });
     }
 
-    fn stop(&mut self) {
-        if let Some(p) = self.producer.take() {
-            // Closing the queue makes the producer's next send fail, so it ends after the
-            // batch it is rendering.
-            drop(p.rx);
-            let _ = p.handle.join();
-        }
+    /// Ends the producer; the message of its panic, if it panicked.
+    fn stop(&mut self) -> Option<String> {
+        let p = self.producer.take()?;
+        // Closing the queue makes the producer's next send fail, so it ends after the batch it
+        // is rendering.
+        drop(p.rx);
+        p.handle.join().err().map(|payload| {
+            payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic".into())
+        })
     }
 }
 
 impl Drop for OnlineSource {
     fn drop(&mut self) {
-        self.stop();
+        let _ = self.stop();
     }
 }
 
@@ -221,29 +236,36 @@ impl SampleSource for OnlineSource {
         if self.producer.as_ref().is_none_or(|p| p.next != (step, batch_size)) {
             self.start(step, batch_size);
         }
+        if step >= self.end {
+            return Err(DatasetError::Invalid(format!(
+                "the online source was told to end at step {}, asked for step {step}",
+                self.end
+            )));
+        }
         let producer = self.producer.as_mut().expect("started above");
-        let batch = producer
-            .rx
-            .recv()
-            .map_err(|_| DatasetError::Invalid("the online renderer stopped".into()))?;
+        let Ok(batch) = producer.rx.recv() else {
+            let why = self.stop().unwrap_or_else(|| "it ended".into());
+            return Err(DatasetError::Invalid(format!("the online renderer stopped: {why}")));
+        };
         producer.next = (step + 1, batch_size);
         if batch.is_err() {
-            self.stop();
+            let _ = self.stop();
         }
         batch
+    }
+
+    fn end_at(&mut self, step: usize) {
+        if step != self.end {
+            let _ = self.stop();
+            self.end = step;
+        }
     }
 
     fn describe(&self) -> String {
         let c = &self.config;
         format!(
             "online: seed {}, {}×{}, neighbours {}, pool {} renewed every {} steps, world {:016x}",
-            c.seed,
-            c.width,
-            c.height,
-            c.neighbours,
-            c.pool,
-            c.renew_every,
-            fnv1a(c.world.to_toml().as_bytes())
+            c.seed, c.width, c.height, c.neighbours, c.pool, c.renew_every, self.world
         )
     }
 }
@@ -264,7 +286,7 @@ struct Worker {
 }
 
 impl Worker {
-    fn run(&mut self, start: usize, batch_size: usize, tx: mpsc::SyncSender<Result<Vec<Sample>>>) {
+    fn run(&mut self, steps: std::ops::Range<usize>, batch_size: usize, tx: mpsc::SyncSender<Result<Vec<Sample>>>) {
         let mut renderer = match Renderer::new(self.config.world.render.settings()) {
             Ok(r) => r,
             Err(e) => {
@@ -272,7 +294,7 @@ impl Worker {
                 return;
             }
         };
-        for step in start.. {
+        for step in steps {
             let batch = (0..batch_size)
                 .map(|j| self.sample(&mut renderer, step, j))
                 .collect::<Result<Vec<Sample>>>();

@@ -22,6 +22,9 @@ pub trait SampleSource: Send {
     /// What the samples are, in one line that is the same for the same stream: a resumed run
     /// compares it with the one it started with.
     fn describe(&self) -> String;
+
+    /// No batch at or after `step` will be asked for, so a source that works ahead can stop there.
+    fn end_at(&mut self, _step: usize) {}
 }
 
 /// The order in which a fixed set of n samples is visited: batch element j of step s is the

@@ -13,6 +13,7 @@
 //! differences against `none`. Everything is resumable: datasets, runs and evaluations that are
 //! complete on disk are kept.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -29,7 +30,7 @@ use svdist_trainer::data::{ItemOptions, load_items_with};
 use svdist_trainer::eval::{EvalReport, evaluate_filter, load_model, predict_items};
 use svdist_trainer::metrics::DistanceMetrics;
 use svdist_trainer::model::{CameraInput, ModelConfig};
-use svdist_trainer::training::{TrainConfig, disk_source, latest_checkpoint, train_from};
+use svdist_trainer::training::{TrainConfig, disk_source, latest_checkpoint, run_config, train_from};
 
 use super::chart::{Panel, Series, line_chart};
 use super::stats::{Interval, mean_interval, paired_difference};
@@ -369,6 +370,19 @@ fn run_one(
     bars: &MultiProgress,
 ) -> Result<RunResult> {
     let result_path = run.join("lens-diversity.json");
+    // Every input of an (N, seed) must follow the same schedule, which depends on the steps: a
+    // run begun with other steps is not resumed into this sweep.
+    if run.join("config.json").exists() {
+        let (_, stored) = run_config(run)?;
+        if stored.steps != s.train.steps {
+            bail!(
+                "{} was trained for {} steps, this sweep asks for {}; use another --out, or the same --steps",
+                run.display(),
+                stored.steps,
+                s.train.steps
+            );
+        }
+    }
     if let Ok(bytes) = std::fs::read(&result_path)
         && let Ok(done) = serde_json::from_slice::<RunResult>(&bytes)
         && latest_checkpoint(run).is_ok_and(|(step, _)| step >= s.train.steps)
@@ -427,7 +441,30 @@ fn run_one(
     Ok(result)
 }
 
-/// The values of one metric over seeds, in seed order, for (N, input, test set, camera).
+/// The values of one metric by seed, for (N, input, test set, camera).
+fn by_seed(
+    results: &[RunResult],
+    n: Option<usize>,
+    input: CameraInput,
+    set: usize,
+    camera: Option<&str>,
+    metric: Metric,
+) -> BTreeMap<u64, f64> {
+    results
+        .iter()
+        .filter(|r| r.lenses == n && r.input == input)
+        .map(|r| {
+            let report = &r.reports[set];
+            let v = match camera {
+                None => metric(&report.overall),
+                Some(c) => report.per_camera.get(c).map_or(f64::NAN, metric),
+            };
+            (r.seed, v)
+        })
+        .collect()
+}
+
+/// [`by_seed`]'s values in seed order.
 fn values(
     results: &[RunResult],
     n: Option<usize>,
@@ -436,17 +473,15 @@ fn values(
     camera: Option<&str>,
     metric: Metric,
 ) -> Vec<f64> {
-    let mut runs: Vec<&RunResult> = results.iter().filter(|r| r.lenses == n && r.input == input).collect();
-    runs.sort_by_key(|r| r.seed);
-    runs.iter()
-        .map(|r| {
-            let report = &r.reports[set];
-            match camera {
-                None => metric(&report.overall),
-                Some(c) => report.per_camera.get(c).map_or(f64::NAN, metric),
-            }
-        })
-        .collect()
+    by_seed(results, n, input, set, camera, metric).into_values().collect()
+}
+
+/// Abs Rel of `input` minus that of `none`, paired by seed (the seeds both have).
+fn paired_abs_rel(results: &[RunResult], n: Option<usize>, input: CameraInput, set: usize) -> Interval {
+    let a = by_seed(results, n, input, set, None, |m| m.abs_rel);
+    let b = by_seed(results, n, CameraInput::None, set, None, |m| m.abs_rel);
+    let (x, y): (Vec<f64>, Vec<f64>) = a.iter().filter_map(|(s, v)| Some((*v, *b.get(s)?))).unzip();
+    paired_difference(&x, &y)
 }
 
 /// Reads one metric of a result.
@@ -530,10 +565,8 @@ fn report(s: &DiversitySettings, results: &[RunResult], seconds: f64) -> String 
                 md.push_str(&format!(" {} |", mean_interval(&v).display(3)));
             }
             if none_in {
-                let base = values(results, n, CameraInput::None, k, None, |m| m.abs_rel);
                 for &input in &others {
-                    let v = values(results, n, input, k, None, |m| m.abs_rel);
-                    md.push_str(&format!(" {} |", marked(paired_difference(&v, &base))));
+                    md.push_str(&format!(" {} |", marked(paired_abs_rel(results, n, input, k))));
                 }
             }
             md.push('\n');
@@ -628,7 +661,8 @@ fn chart(s: &DiversitySettings, results: &[RunResult], path: &Path) -> Result<()
 }
 
 /// The first image of each test set for two poses: RGB, ground truth, and the prediction of
-/// every camera input trained on the most lenses (seed 0), colour-mapped 0–40 m.
+/// every camera input of the sweep's last lens count (online in every preset; seed 0),
+/// colour-mapped 0–40 m.
 fn samples(
     s: &DiversitySettings,
     tests: &[(PathBuf, GenerateConfig)],

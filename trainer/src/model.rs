@@ -36,7 +36,7 @@ pub enum EncoderKind {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(from = "ModelConfigFile")]
 pub struct ModelConfig {
     pub encoder: EncoderKind,
     /// Channels of the stem and first stage; later stages double it (ResNet-18: 64).
@@ -45,10 +45,6 @@ pub struct ModelConfig {
     pub blocks: [usize; 4],
     /// What the camera channels carry: C_t, per-pixel rays, or zeros.
     pub camera_input: CameraInput,
-    /// The field's name before `camera_input`, read from older run configs: false means
-    /// `camera_input = none`. Never written.
-    #[serde(default, skip_serializing)]
-    pub camera_tensor: Option<bool>,
     /// A semantic decoder (WoodScape's ten classes), trained jointly.
     pub semantic: bool,
     /// Guide the distance decoder by the semantic features (pixel-adaptive convolutions);
@@ -59,6 +55,60 @@ pub struct ModelConfig {
     pub san_share: usize,
 }
 
+/// A model config as read: every key optional, and `camera_tensor`, the name `camera_input` had
+/// before it had variants, still understood (`false` is `none`), so that older run configs load
+/// as what they trained and are written back in today's form.
+#[derive(Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct ModelConfigFile {
+    encoder: EncoderKind,
+    base_channels: usize,
+    blocks: [usize; 4],
+    camera_input: Option<CameraInput>,
+    camera_tensor: Option<bool>,
+    semantic: bool,
+    guidance: bool,
+    san_kernel: usize,
+    san_share: usize,
+}
+
+impl Default for ModelConfigFile {
+    fn default() -> Self {
+        let d = ModelConfig::default();
+        ModelConfigFile {
+            encoder: d.encoder,
+            base_channels: d.base_channels,
+            blocks: d.blocks,
+            camera_input: None,
+            camera_tensor: None,
+            semantic: d.semantic,
+            guidance: d.guidance,
+            san_kernel: d.san_kernel,
+            san_share: d.san_share,
+        }
+    }
+}
+
+impl From<ModelConfigFile> for ModelConfig {
+    fn from(f: ModelConfigFile) -> Self {
+        let camera_input = match (f.camera_input, f.camera_tensor) {
+            (Some(input), _) => input,
+            (None, Some(false)) => CameraInput::None,
+            (None, _) => CameraInput::Ct,
+        };
+        ModelConfig {
+            encoder: f.encoder,
+            base_channels: f.base_channels,
+            blocks: f.blocks,
+            camera_input,
+            semantic: f.semantic,
+            guidance: f.guidance,
+            san_kernel: f.san_kernel,
+            san_share: f.san_share,
+        }
+    }
+}
+
 impl Default for ModelConfig {
     fn default() -> Self {
         ModelConfig {
@@ -66,7 +116,6 @@ impl Default for ModelConfig {
             base_channels: 16,
             blocks: [1, 1, 1, 1],
             camera_input: CameraInput::Ct,
-            camera_tensor: None,
             semantic: false,
             guidance: false,
             san_kernel: 3,
@@ -89,18 +138,10 @@ impl ModelConfig {
         self.with_camera_input(if on { CameraInput::Ct } else { CameraInput::None })
     }
     pub fn with_camera_input(self, camera_input: CameraInput) -> Self {
-        ModelConfig {
-            camera_input,
-            camera_tensor: None,
-            ..self
-        }
+        ModelConfig { camera_input, ..self }
     }
-    /// The camera input in force, after the legacy `camera_tensor` field.
     pub fn input(&self) -> CameraInput {
-        match self.camera_tensor {
-            Some(false) => CameraInput::None,
-            _ => self.camera_input,
-        }
+        self.camera_input
     }
     pub fn with_encoder(self, encoder: EncoderKind) -> Self {
         ModelConfig { encoder, ..self }
@@ -207,5 +248,32 @@ impl DistanceNet {
             distance: sigma.mul_scalar(MAX_DISTANCE - MIN_DISTANCE).add_scalar(MIN_DISTANCE),
             semantic: semantic.map(|s| upsample(s.head, h, w, InterpolateMode::Bilinear)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn older_configs_load_as_what_they_trained_and_are_written_in_todays_form() {
+        let old: ModelConfig = serde_json::from_str(r#"{"base_channels": 8, "camera_tensor": false}"#).unwrap();
+        assert_eq!(old.camera_input, CameraInput::None);
+        assert_eq!(old.base_channels, 8);
+        let written = serde_json::to_string(&old).unwrap();
+        assert!(
+            written.contains(r#""camera_input":"none""#) && !written.contains("camera_tensor"),
+            "{written}"
+        );
+        let again: ModelConfig = serde_json::from_str(&written).unwrap();
+        assert_eq!(again, old);
+        let on: ModelConfig = serde_json::from_str(r#"{"camera_tensor": true}"#).unwrap();
+        assert_eq!(on.camera_input, CameraInput::Ct);
+        let rays: ModelConfig = serde_json::from_str(r#"{"camera_input": "rays"}"#).unwrap();
+        assert_eq!(rays.camera_input, CameraInput::Rays);
+        assert!(
+            serde_json::from_str::<ModelConfig>(r#"{"camera": "rays"}"#).is_err(),
+            "unknown keys are refused"
+        );
     }
 }

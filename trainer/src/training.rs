@@ -359,7 +359,8 @@ pub fn train_from(
         (config.clone(), 0)
     };
     config.validate()?;
-    let source = open(&config)?;
+    let mut source = open(&config)?;
+    source.end_at(config.steps);
     let described = source.describe();
     if start > 0 {
         // A dataset may be reached by another path on resume; a rendered stream must be the same.
@@ -430,7 +431,6 @@ pub fn train_from(
     std::thread::scope(|scope| -> Result<(), TrainError> {
         // Owned here, so that leaving early (an error) closes the queue and the producer ends.
         let rx = rx;
-        let mut source = source;
         scope.spawn(move || {
             for step in start..steps {
                 let items = source
