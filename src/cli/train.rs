@@ -407,13 +407,13 @@ fn run_lens_diversity(args: &LensDiversityArgs) -> Result<()> {
         settings.seeds = n;
     }
     let report = run_lens_diversity(&args.out, &settings, &args.device.device())?;
-    println!(
-        "{}\nreport: {} ({:.0} s)",
-        report.markdown,
-        report.report_path.display(),
-        report.seconds
-    );
+    print_report(&report.markdown, &report.report_path, report.seconds);
     Ok(())
+}
+
+/// An experiment's report, where it was written, and how long the invocation took.
+fn print_report(markdown: &str, path: &std::path::Path, seconds: f64) {
+    println!("{markdown}\nreport: {} ({seconds:.0} s)", path.display());
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -471,11 +471,6 @@ pub fn run_experiment(command: &ExperimentCommand) -> Result<()> {
         settings,
     };
     let report = run_generalisation(&options, &args.device.device())?;
-    println!(
-        "{}\nreport: {} ({:.0} s)",
-        report.markdown,
-        report.report_path.display(),
-        report.seconds
-    );
+    print_report(&report.markdown, &report.report_path, report.seconds);
     Ok(())
 }
