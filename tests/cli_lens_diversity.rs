@@ -87,3 +87,24 @@ fn a_tiny_sweep_runs_end_to_end_and_resumes() {
     };
     assert_eq!(abs_rels(&rerun), abs_rels(&results));
 }
+
+#[test]
+fn a_folder_of_something_else_is_refused_and_left_alone() {
+    let dir = scratch("lens-diversity-foreign");
+    let mine = dir.path().join("notes.txt");
+    std::fs::write(&mine, "mine").unwrap();
+    let out = svdist(&[
+        "experiment",
+        "lens-diversity",
+        "--preset",
+        "tiny",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("not a lens-diversity sweep"), "{e}");
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "nothing was written");
+    assert_eq!(std::fs::read_to_string(&mine).unwrap(), "mine");
+}

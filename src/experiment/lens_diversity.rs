@@ -274,6 +274,14 @@ pub fn run_lens_diversity(out: &Path, settings: &DiversitySettings, device: &Dev
         })
         .collect::<Result<_>>()?;
     online_config(s, &s.train)?.validate()?;
+    // A folder of something else is never written into: only a new one, or an earlier sweep's.
+    let foreign = std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_some()) && !out.join("settings.json").exists();
+    if foreign {
+        bail!(
+            "{}: not empty and not a lens-diversity sweep (no settings.json); choose another --out",
+            out.display()
+        );
+    }
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create the folder", out.display()))?;
     write_atomic(
         &out.join("settings.json"),
@@ -676,6 +684,10 @@ fn samples(
         .iter()
         .map(|i| out.join("runs").join(lens_tag(n)).join("seed0").join(i.as_str()))
         .collect();
+    let models = runs
+        .iter()
+        .map(|run| load_model(run, device))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
     let (w, h) = (s.train.width as usize, s.train.height as usize);
     let columns = 2 + runs.len();
     let mut rows: Vec<Vec<[u8; 3]>> = Vec::new();
@@ -704,8 +716,7 @@ fn samples(
                     [0, 0, 0]
                 }
             };
-            for (col, run) in runs.iter().enumerate() {
-                let (config, model) = load_model(run, device)?;
+            for (col, (config, model)) in models.iter().enumerate() {
                 let what = ItemOptions {
                     camera_input: config.model.input(),
                     ..Default::default()
@@ -721,7 +732,7 @@ fn samples(
                     });
                     put(1, &|i| colour(item.distance[i], item.valid[i]));
                 }
-                let pred = predict_items(&model, &[item], 1, device).remove(0);
+                let pred = predict_items(model, &[item], 1, device).remove(0);
                 put(2 + col, &|i| colour(pred[i], item.valid[i]));
             }
             rows.push(row);
