@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use svdist_camera::{
-    CameraError, LensRegion, LensSet, LensSpace, Mounts, RadialPoly, Spread, sample_lens_sets, sample_region_lens_sets,
+    CameraError, CameraName, LensRegion, LensSet, LensSpace, Mounts, Orientation, RadialPoly, Spread, sample_lens_sets, sample_region_lens_sets,
 };
 #[cfg(feature = "render")]
 use svdist_renderer::RenderSettings;
@@ -71,9 +71,23 @@ pub struct GenerateConfig {
     pub render: RenderConfig,
     pub mounts: Mounts,
     pub scene: SceneOverrides,
-    /// Folder of the config file, for relative `scene.*.file` paths; not part of the dataset.
+    /// Where the config was read from; not part of the dataset.
     #[serde(skip)]
+    pub source: Source,
+}
+
+/// The file a config was read from: errors name it, and relative paths in it start from its
+/// folder. Two configs with the same keys are equal wherever they came from.
+#[derive(Clone, Debug, Default)]
+pub struct Source {
+    pub file: Option<String>,
     pub base_dir: Option<PathBuf>,
+}
+
+impl PartialEq for Source {
+    fn eq(&self, _: &Source) -> bool {
+        true
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -98,11 +112,26 @@ pub fn nominal_lens() -> RadialPoly {
 }
 
 /// A named spread or explicit numbers.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum SpreadSpec {
     Preset(String),
     Custom(Spread),
+}
+
+/// By hand rather than `untagged`, whose error ("did not match any variant") hides what is
+/// wrong inside a table.
+impl<'de> Deserialize<'de> for SpreadSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        use serde::de::Error;
+        match toml::Value::deserialize(d)? {
+            toml::Value::String(name) => Ok(SpreadSpec::Preset(name)),
+            toml::Value::Table(t) => Spread::deserialize(t).map(SpreadSpec::Custom).map_err(D::Error::custom),
+            other => Err(D::Error::custom(format!(
+                "expected \"woodscape\", \"wide\" or a table of spreads, got {other}"
+            ))),
+        }
+    }
 }
 
 impl SpreadSpec {
@@ -166,6 +195,26 @@ pub struct Overrides {
     /// `woodscape` or `wide`.
     pub spread: Option<String>,
 }
+
+/// Frames per second: slower than one a quarter-hour or faster than a kilohertz camera is no
+/// surround-view sequence, and at the limits consecutive timestamps stay whole distinct
+/// microseconds.
+const FRAME_RATE: std::ops::RangeInclusive<f64> = 1e-3..=1e3;
+/// Latest start of a sequence, seconds: times stay exact to well under a microsecond in f64.
+const MAX_START_TIME: f64 = 1e6;
+/// Longest sequence, seconds.
+const MAX_SEQUENCE_SECONDS: f64 = 1e6;
+/// Frames in one dataset: the manifest lists each, so this bounds its size (about 200 bytes a
+/// frame) and the planner's memory.
+const MAX_FRAMES: u64 = 1 << 20;
+/// The near plane, metres: the renderer's own range is wider; nearer than 0.1 mm or beyond 10 m
+/// is a typo in a dataset config.
+const NEAR: std::ops::RangeInclusive<f64> = 1e-4..=10.0;
+const MAX_OVERSAMPLING: f64 = 16.0;
+/// A camera further than this from the vehicle origin is not mounted on it.
+const MAX_MOUNT_OFFSET: f64 = 100.0;
+/// As the calibration reader allows.
+const QUATERNION_NORM_TOLERANCE: f64 = 0.01;
 
 /// Keys whose tables replace, rather than merge with, the value below them.
 const REPLACED_WHOLE: [&str; 2] = ["orientation", "spread"];
@@ -263,6 +312,21 @@ fn merge(
     }
 }
 
+/// The typed config from the merged layers; an error names the key and the layer that set it.
+fn typed<T: serde::de::DeserializeOwned>(l: &Layers) -> Result<T> {
+    serde_path_to_error::deserialize(toml::Value::Table(l.table.clone())).map_err(|e| {
+        let key = e.path().to_string();
+        let message = e.into_inner().message().trim_end().to_owned();
+        if key == "." || key.is_empty() {
+            return DatasetError::Config {
+                origin: l.origin(""),
+                message,
+            };
+        }
+        l.err(&key, message)
+    })
+}
+
 /// Looks up `a.b.c` in a table.
 fn lookup<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
     let mut parts = key.split('.');
@@ -292,17 +356,21 @@ impl GenerateConfig {
             None => None,
         };
         let origin = file.map(|p| p.display().to_string());
-        let mut config = Self::layered(preset, text.as_deref().zip(origin.as_deref()), overrides)?;
-        config.base_dir = file.and_then(|p| p.parent()).map(Path::to_path_buf);
-        Ok(config)
+        let base_dir = file.and_then(|p| p.parent()).map(Path::to_path_buf);
+        Self::layered(preset, text.as_deref().zip(origin.as_deref()), base_dir, overrides)
     }
 
     /// Like [`GenerateConfig::load`] with the file's text given; `origin` names it in errors.
     pub fn from_toml_str(preset: Preset, text: &str, origin: &str) -> Result<GenerateConfig> {
-        Self::layered(preset, Some((text, origin)), &Overrides::default())
+        Self::layered(preset, Some((text, origin)), None, &Overrides::default())
     }
 
-    fn layered(preset: Preset, file: Option<(&str, &str)>, overrides: &Overrides) -> Result<GenerateConfig> {
+    fn layered(
+        preset: Preset,
+        file: Option<(&str, &str)>,
+        base_dir: Option<PathBuf>,
+        overrides: &Overrides,
+    ) -> Result<GenerateConfig> {
         let mut layers = Layers::new();
         layers.push_text(DEFAULT_TOML, "<embedded default.toml>")?;
         if preset == Preset::Tiny {
@@ -313,13 +381,11 @@ impl GenerateConfig {
         }
         apply_overrides(&mut layers, overrides)?;
         check_integers(&layers)?;
-        let config: GenerateConfig = layers.table.clone().try_into().map_err(|e: toml::de::Error| {
-            let origin = file.map_or("config".to_owned(), |(_, o)| o.to_owned());
-            DatasetError::Config {
-                origin,
-                message: e.message().trim_end().to_owned(),
-            }
-        })?;
+        let mut config: GenerateConfig = typed(&layers)?;
+        config.source = Source {
+            file: file.map(|(_, origin)| origin.to_owned()),
+            base_dir,
+        };
         config.check(&layers)?;
         Ok(config)
     }
@@ -391,18 +457,19 @@ impl GenerateConfig {
             SceneKind::Street => (&self.scene.street, "street"),
         };
         let mut overrides = table.clone();
-        let (base_text, base_origin) = match overrides.remove("file") {
+        let (base_text, base_origin, file_dir) = match overrides.remove("file") {
             Some(toml::Value::String(f)) => {
-                let path = match &self.base_dir {
+                let path = match &self.source.base_dir {
                     Some(dir) if Path::new(&f).is_relative() => dir.join(&f),
                     _ => PathBuf::from(&f),
                 };
                 let text = std::fs::read_to_string(&path).map_err(|e| DatasetError::read(&path, e))?;
-                (text, path)
+                let dir = path.parent().map(Path::to_path_buf);
+                (text, path, dir)
             }
             Some(other) => {
                 return Err(DatasetError::config(
-                    "config",
+                    self.origin(),
                     format!("scene.{name}.file"),
                     format!("must be a path string, got {other}"),
                 ));
@@ -413,23 +480,57 @@ impl GenerateConfig {
                     SceneKind::Street => svdist_scenes::config::DEFAULT_STREET_TOML,
                 }
                 .to_owned(),
-                PathBuf::from(format!("<built-in {name} scene config with [scene.{name}] overrides>")),
+                PathBuf::from(format!("<built-in {name} scene config>")),
+                None,
             ),
         };
-        if overrides.is_empty() {
-            let c = SceneConfig::from_toml_str(&base_text, &base_origin)?;
-            return self.check_scene_kind(c, kind, name);
+        let folder_overridden = lookup(&overrides, "assets.folder").is_some();
+        let mut c = if overrides.is_empty() {
+            SceneConfig::from_toml_str(&base_text, &base_origin)?
+        } else {
+            let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| DatasetError::Config {
+                origin: base_origin.display().to_string(),
+                message: e.message().trim_end().to_owned(),
+            })?;
+            let mut ignored = BTreeMap::new();
+            merge(&mut base, overrides.clone(), "", "", &mut ignored);
+            // Errors name the key as the dataset config spells it, and the layer that set it.
+            let mut c: SceneConfig = serde_path_to_error::deserialize(toml::Value::Table(base)).map_err(|e| {
+                let key = e.path().to_string();
+                let origin = if lookup(&overrides, &key).is_some() {
+                    self.origin()
+                } else {
+                    base_origin.display().to_string()
+                };
+                DatasetError::config(
+                    origin,
+                    format!("scene.{name}.{key}"),
+                    e.into_inner().message().trim_end(),
+                )
+            })?;
+            c.source = Some(PathBuf::from(format!(
+                "[scene.{name}] of {} over {}",
+                self.origin(),
+                base_origin.display()
+            )));
+            c.validate()?;
+            c
+        };
+        // A relative asset folder starts from the file that names it: the dataset config for
+        // `[scene.<kind>.assets] folder`, the scene config file for its own.
+        let base = if folder_overridden { self.source.base_dir.clone() } else { file_dir };
+        if let (Some(folder), Some(base)) = (&c.assets.folder, base)
+            && folder.is_relative()
+            && !folder.as_os_str().is_empty()
+        {
+            c.assets.folder = Some(base.join(folder));
         }
-        let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| DatasetError::Config {
-            origin: base_origin.display().to_string(),
-            message: e.message().trim_end().to_owned(),
-        })?;
-        let mut ignored = BTreeMap::new();
-        merge(&mut base, overrides, "", "", &mut ignored);
-        let text = toml::to_string(&base).map_err(|e| DatasetError::Invalid(format!("scene.{name}: {e}")))?;
-        let origin = PathBuf::from(format!("[scene.{name}] over {}", base_origin.display()));
-        let c = SceneConfig::from_toml_str(&text, &origin)?;
         self.check_scene_kind(c, kind, name)
+    }
+
+    /// The file this config was read from, for errors about keys that only it can set.
+    fn origin(&self) -> String {
+        self.source.file.clone().unwrap_or_else(|| "config".into())
     }
 
     fn check_scene_kind(&self, mut c: SceneConfig, kind: SceneKind, name: &str) -> Result<SceneConfig> {
@@ -448,22 +549,49 @@ impl GenerateConfig {
     }
 
     fn check(&self, l: &Layers) -> Result<()> {
-        if !(self.frame_rate.is_finite() && self.frame_rate > 0.0) {
+        if !(self.frame_rate.is_finite() && FRAME_RATE.contains(&self.frame_rate)) {
             return Err(l.err(
                 "frame_rate",
                 format!(
-                    "must be a positive number of frames per second, got {}",
+                    "must be {} to {} frames per second, got {}",
+                    FRAME_RATE.start(),
+                    FRAME_RATE.end(),
                     self.frame_rate
                 ),
             ));
         }
         let [t0, t1] = self.start_time;
-        if !(t0.is_finite() && t1.is_finite() && t0 >= 0.0 && t1 >= t0) {
+        if !(t0.is_finite() && t1.is_finite() && t0 >= 0.0 && t1 >= t0 && t1 <= MAX_START_TIME) {
             return Err(l.err(
                 "start_time",
-                format!("must be [min, max] seconds with 0 ≤ min ≤ max, got [{t0}, {t1}]"),
+                format!(
+                    "must be [min, max] seconds with 0 ≤ min ≤ max ≤ {MAX_START_TIME:e}, got [{t0}, {t1}]"
+                ),
             ));
         }
+        let duration = self.frames as f64 / self.frame_rate;
+        if duration > MAX_SEQUENCE_SECONDS {
+            return Err(l.err(
+                "frames",
+                format!(
+                    "{} frames at {} frames per second last {duration:e} s, more than the {MAX_SEQUENCE_SECONDS:e} s \
+                     a sequence may span",
+                    self.frames, self.frame_rate
+                ),
+            ));
+        }
+        let total = self.sequences as u64 * self.frames as u64;
+        if total > MAX_FRAMES {
+            return Err(l.err(
+                "sequences",
+                format!(
+                    "{} sequences of {} frames are {total} frames, more than the {MAX_FRAMES} a dataset may hold \
+                     (its manifest lists every frame)",
+                    self.sequences, self.frames
+                ),
+            ));
+        }
+        self.check_mounts(l)?;
         if self.scenes.is_empty() {
             return Err(l.err(
                 "scenes",
@@ -506,16 +634,24 @@ impl GenerateConfig {
             ));
         }
         let r = &self.render;
-        if !(r.oversampling.is_finite() && r.oversampling > 0.0) {
+        if !(r.oversampling.is_finite() && r.oversampling > 0.0 && r.oversampling <= MAX_OVERSAMPLING) {
             return Err(l.err(
                 "render.oversampling",
-                format!("must be a positive number, got {}", r.oversampling),
+                format!(
+                    "must be a positive number up to {MAX_OVERSAMPLING}, got {}",
+                    r.oversampling
+                ),
             ));
         }
-        if !(r.near.is_finite() && r.near > 0.0) {
+        if !(r.near.is_finite() && NEAR.contains(&r.near)) {
             return Err(l.err(
                 "render.near",
-                format!("must be a positive number of metres, got {}", r.near),
+                format!(
+                    "must be {} to {} metres, got {}",
+                    NEAR.start(),
+                    NEAR.end(),
+                    r.near
+                ),
             ));
         }
         let spread = self.lenses.spread.resolve().ok_or_else(|| {
@@ -546,6 +682,52 @@ impl GenerateConfig {
         }
         for kind in self.unique_scene_kinds() {
             self.scene_config(kind)?;
+        }
+        Ok(())
+    }
+
+    /// The checks a calibration file's extrinsic gets, so that what the manifest and the
+    /// calibrations record is always what a reader accepts.
+    fn check_mounts(&self, l: &Layers) -> Result<()> {
+        for name in CameraName::ALL {
+            let mount = self.mounts.get(name);
+            let key = |field: &str| format!("mounts.{name}.{field}");
+            if mount.translation.iter().any(|t| !t.is_finite() || t.abs() > MAX_MOUNT_OFFSET) {
+                return Err(l.err(
+                    &key("translation"),
+                    format!(
+                        "must be [x, y, z] metres on the vehicle, each within ±{MAX_MOUNT_OFFSET}, got {:?}",
+                        mount.translation
+                    ),
+                ));
+            }
+            match mount.orientation {
+                Orientation::Quaternion { quaternion: q } => {
+                    let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    if !(norm.is_finite() && (norm - 1.0).abs() <= QUATERNION_NORM_TOLERANCE) {
+                        return Err(l.err(
+                            &key("orientation.quaternion"),
+                            format!(
+                                "must be a unit quaternion (x, y, z, w), norm within 1 % of 1, got {q:?} (norm {norm})"
+                            ),
+                        ));
+                    }
+                }
+                Orientation::Angles {
+                    yaw_deg,
+                    pitch_down_deg,
+                    roll_deg,
+                } => {
+                    for (field, v) in [("yaw_deg", yaw_deg), ("pitch_down_deg", pitch_down_deg), ("roll_deg", roll_deg)] {
+                        if !(v.is_finite() && v.abs() <= 360.0) {
+                            return Err(l.err(
+                                &key(&format!("orientation.{field}")),
+                                format!("must be degrees within ±360, got {v}"),
+                            ));
+                        }
+                    }
+                }
+            }
         }
         Ok(())
     }
@@ -647,7 +829,8 @@ fn check_integers(l: &Layers) -> Result<()> {
 fn check_int(l: &Layers, key: &str, v: &toml::Value, min: i64, max: i64, rule: &str) -> Result<()> {
     match v.as_integer() {
         Some(n) if (min..=max).contains(&n) => Ok(()),
-        Some(n) => Err(l.err(key, format!("must be {rule}, got {n}"))),
+        Some(n) if n < min => Err(l.err(key, format!("must be {rule}, got {n}"))),
+        Some(n) => Err(l.err(key, format!("must be at most {max} ({rule}), got {n}"))),
         None => Err(l.err(key, format!("must be a whole number ({rule}), got {v}"))),
     }
 }
@@ -733,6 +916,7 @@ mod tests {
                 "frames = 4\nseed = 9\n[mounts.FV]\norientation = { yaw_deg = 0.0, pitch_down_deg = 20.0 }\n",
                 "f.toml",
             )),
+            None,
             &o,
         )
         .unwrap();
@@ -746,5 +930,77 @@ mod tests {
         // A config serialised into the manifest reads back as the same config.
         let back: GenerateConfig = toml::from_str(&c.to_toml()).unwrap();
         assert_eq!(back, c);
+    }
+
+    fn refusal(text: &str) -> String {
+        GenerateConfig::from_toml_str(Preset::Tiny, text, "bad.toml")
+            .err()
+            .unwrap_or_else(|| panic!("accepted: {text}"))
+            .to_string()
+    }
+
+    #[test]
+    fn absurd_values_are_refused_naming_the_key() {
+        for (text, key) in [
+            ("[mounts.FV]\norientation = { quaternion = [0.0, 0.0, 0.0, 0.0] }", "mounts.FV.orientation.quaternion"),
+            ("[mounts.RV]\norientation = { quaternion = [nan, 0.0, 0.0, 1.0] }", "mounts.RV.orientation.quaternion"),
+            ("[mounts.MVL]\ntranslation = [nan, 0.0, 1.0]", "mounts.MVL.translation"),
+            ("[mounts.MVR]\ntranslation = [1e9, 0.0, 1.0]", "mounts.MVR.translation"),
+            (
+                "[mounts.MVR]\norientation = { yaw_deg = inf, pitch_down_deg = 10.0 }",
+                "mounts.MVR.orientation.yaw_deg",
+            ),
+            ("start_time = [1e300, 1e300]", "start_time"),
+            ("frame_rate = 1e-300", "frame_rate"),
+            ("frame_rate = 1e300", "frame_rate"),
+            ("frame_rate = nan", "frame_rate"),
+            ("[render]\nnear = 1e30", "render.near"),
+            ("[render]\noversampling = 1e9", "render.oversampling"),
+            ("sequences = 16777216", "sequences"),
+        ] {
+            let e = refusal(text);
+            assert!(e.starts_with("bad.toml: "), "{text}: {e}");
+            assert!(e.contains(&format!("`{key}`")), "{text}: names {key}: {e}");
+        }
+    }
+
+    #[test]
+    fn an_integer_above_its_range_says_so() {
+        let e = refusal("frames = 99999999999");
+        assert!(e.contains("`frames`: must be at most 16777216"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_spread_table_says_what_is_wrong_inside_it() {
+        let e = refusal("[lenses.spread]\nfocal = \"wide\"");
+        assert!(!e.contains("did not match any variant"), "{e}");
+        assert!(e.contains("lenses.spread"), "{e}");
+        let e = refusal("[lenses]\nspread = 3");
+        assert!(e.contains("lenses.spread") && e.contains("woodscape"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_scene_override_names_the_dataset_config_key() {
+        let e = refusal("[scene.parking-lot]\nduration = \"long\"");
+        assert!(e.starts_with("bad.toml: `scene.parking-lot.duration`"), "{e}");
+        assert!(!e.contains("line "), "no line of a synthetic merged text: {e}");
+    }
+
+    #[test]
+    fn relative_scene_paths_start_from_the_config_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let sub = dir.path().join("configs");
+        std::fs::create_dir_all(sub.join("scenes")).unwrap();
+        let scene = SceneConfig::default_for(SceneKind::Street).to_toml();
+        std::fs::write(sub.join("scenes/street.toml"), scene).unwrap();
+        std::fs::write(
+            sub.join("data.toml"),
+            "scenes = [\"street\"]\n[scene.street]\nfile = \"scenes/street.toml\"\n[scene.street.assets]\nfolder = \"assets\"\n",
+        )
+        .unwrap();
+        // From a working directory where neither path exists.
+        let c = GenerateConfig::load(Preset::Tiny, Some(&sub.join("data.toml")), &Overrides::default()).unwrap();
+        let street = c.scene_config(SceneKind::Street).unwrap();
+        assert_eq!(street.assets.folder, Some(sub.join("assets")));
     }
 }

@@ -45,7 +45,7 @@ pub enum DatasetError {
     Scene(#[from] SceneError),
 
     #[cfg(feature = "render")]
-    #[error("rendering failed: {0}")]
+    #[error(transparent)]
     Render(#[from] RenderError),
 
     /// Anything else about the request (shard syntax, an output folder that holds another

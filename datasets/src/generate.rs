@@ -126,50 +126,34 @@ struct Job {
     vehicle_previous: VehicleData,
 }
 
+/// Most encoder threads: more than the frames in flight would only wait.
+pub const MAX_JOBS: usize = 64;
+
+impl GenerateOptions {
+    /// Encoder threads to start: `jobs`, or the machine's cores (at most 8) for 0.
+    fn worker_count(&self) -> Result<usize> {
+        match self.jobs {
+            0 => Ok(std::thread::available_parallelism().map_or(2, |n| n.get()).min(8)),
+            n if n <= MAX_JOBS => Ok(n),
+            n => Err(DatasetError::Invalid(format!(
+                "--jobs: at most {MAX_JOBS} encoder threads, got {n}"
+            ))),
+        }
+    }
+}
+
 pub fn generate(config: &GenerateConfig, options: &GenerateOptions) -> Result<GenerateReport> {
     let started = Instant::now();
+    let jobs = options.worker_count()?;
     let plan = Plan::new(config)?;
     let layout = Layout::new(&options.out);
     let manifest = plan.manifest();
     let manifest_bytes = manifest.to_bytes();
-
-    fs::create_dir_all(&layout.root)?;
-    if !layout.root.is_dir() {
-        return Err(DatasetError::Invalid(format!(
-            "{}: not a folder",
-            layout.root.display()
-        )));
-    }
-    match std::fs::read(layout.manifest()) {
-        Ok(existing) if existing != manifest_bytes => {
-            if let Err(e) = crate::manifest::Manifest::parse(&existing, &layout.manifest()) {
-                return Err(DatasetError::Invalid(format!(
-                    "{e}; the folder's manifest is damaged: remove it to write this dataset into {}",
-                    layout.root.display()
-                )));
-            }
-            return Err(DatasetError::Invalid(format!(
-                "{}: holds another dataset (its manifest.json differs from what this config and seed \
-                 give); resume only with the same config, seed and generator, or choose another --out",
-                layout.root.display()
-            )));
-        }
-        Ok(_) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(DatasetError::read(layout.manifest(), e)),
-    }
-    for dir in layout.folders() {
-        fs::create_dir_all(&dir)?;
-    }
-    let range = options.shard.range(plan.frame_count());
-    let removed_temp_files = remove_stale_temp_files(&layout, &plan, options.shard, &range)?;
-    write_atomic(&layout.manifest(), &manifest_bytes)?;
-    for (split, text) in plan.split_files() {
-        write_atomic(&layout.root.join(split.file_name()), text.as_bytes())?;
-    }
+    check_out_folder(&layout, &manifest_bytes)?;
 
     // Frames already complete (a resumed run) are skipped; "complete" means every file passes
     // inspect's per-image checks.
+    let range = options.shard.range(plan.frame_count());
     let checker = ImageChecker::new(layout.clone(), manifest);
     let frames: Vec<u64> = range.clone().collect();
     let checked: Vec<(u64, Vec<String>)> = frames
@@ -189,6 +173,23 @@ pub fn generate(config: &GenerateConfig, options: &GenerateOptions) -> Result<Ge
         .flat_map(|(_, p)| p)
         .filter(|p| !p.ends_with(": missing") && !p.contains("has no files (not generated yet)"))
         .collect();
+
+    // Everything that can still fail before rendering (the adapter, its limits, the scenes and
+    // their assets) fails now, before anything is written.
+    let prepared = match pending.first() {
+        Some(&first) => Some(prepare(config, &plan, &pending, first)?),
+        None => None,
+    };
+
+    fs::create_dir_all(&layout.root)?;
+    write_atomic(&layout.manifest(), &manifest_bytes)?;
+    for dir in layout.folders() {
+        fs::create_dir_all(&dir)?;
+    }
+    let removed_temp_files = remove_stale_temp_files(&layout, &plan, options.shard, &range)?;
+    for (split, text) in plan.split_files() {
+        write_atomic(&layout.root.join(split.file_name()), text.as_bytes())?;
+    }
     let total = range.end - range.start;
     let mut report = GenerateReport {
         frames: total,
@@ -199,25 +200,19 @@ pub fn generate(config: &GenerateConfig, options: &GenerateOptions) -> Result<Ge
         elapsed: Duration::ZERO,
         adapter: None,
     };
-    if pending.is_empty() {
+    let Some((mut renderer, first_scene)) = prepared else {
         report.elapsed = started.elapsed();
         return Ok(report);
-    }
-
-    let mut renderer = Renderer::new(config.render.settings())?;
+    };
     report.adapter = Some(renderer.adapter());
     let bar = progress_bar(options.progress, total, report.skipped);
-    let jobs = match options.jobs {
-        0 => std::thread::available_parallelism().map_or(2, |n| n.get()).min(8),
-        n => n,
-    };
     let (job_tx, job_rx) = mpsc::sync_channel::<Job>(jobs);
     let job_rx = Mutex::new(job_rx);
     let (done_tx, done_rx) = mpsc::channel::<Result<u64>>();
     std::thread::scope(|scope| -> Result<()> {
         for _ in 0..jobs {
             let (job_rx, done_tx, layout, bar) = (&job_rx, done_tx.clone(), &layout, &bar);
-            scope.spawn(move || {
+            let spawned = std::thread::Builder::new().name("svdist encoder".into()).spawn_scoped(scope, move || {
                 loop {
                     let job = job_rx.lock().unwrap_or_else(|e| e.into_inner()).recv();
                     let Ok(job) = job else { break };
@@ -230,9 +225,10 @@ pub fn generate(config: &GenerateConfig, options: &GenerateOptions) -> Result<Ge
                     }
                 }
             });
+            spawned.map_err(|e| DatasetError::Invalid(format!("cannot start an encoder thread (--jobs {jobs}): {e}")))?;
         }
         drop(done_tx);
-        let rendered = render_frames(&plan, &pending, &mut renderer, &job_tx, &done_rx);
+        let rendered = render_frames(&plan, &pending, &mut renderer, first_scene, &job_tx, &done_rx);
         drop(job_tx);
         let (mut written, mut first_error) = match rendered {
             Ok(n) => (n, None),
@@ -277,13 +273,14 @@ fn render_frames(
     plan: &Plan,
     pending: &[u64],
     renderer: &mut Renderer,
+    first_scene: Loaded,
     job_tx: &mpsc::SyncSender<Job>,
     done_rx: &mpsc::Receiver<Result<u64>>,
 ) -> Result<u64> {
     let rate = plan.frame_rate();
     // The scene being rendered, and the RGB of the last frame rendered (the next frame's
     // previous image).
-    let mut current: Option<(usize, Scene, GpuScene, Rig)> = None;
+    let mut current: Option<Loaded> = Some(first_scene);
     let mut last_rgb: Option<(u64, Vec<Vec<u8>>)> = None;
     let mut written = 0;
     for &frame in pending {
@@ -294,9 +291,7 @@ fn render_frames(
         }
         let (seq, k) = plan.locate(frame);
         if current.as_ref().is_none_or(|c| c.0 != seq.index) {
-            let scene = svdist_scenes::generate(plan.scene_config(seq.kind), seq.scene_seed)?;
-            let gpu = renderer.upload(&scene)?;
-            current = Some((seq.index, scene, gpu, plan.rig(seq)));
+            current = Some(load(plan, seq, renderer)?);
         }
         let (_, scene, gpu, rig) = current.as_ref().expect("set above");
         let t = seq.time(k as i64, rate);
@@ -324,6 +319,117 @@ fn render_frames(
         }
     }
     Ok(written)
+}
+
+/// A sequence's scene, on the GPU, with its rig.
+type Loaded = (usize, Scene, GpuScene, Rig);
+
+fn load(plan: &Plan, seq: &SequencePlan, renderer: &Renderer) -> Result<Loaded> {
+    let scene = svdist_scenes::generate(plan.scene_config(seq.kind), seq.scene_seed)?;
+    let gpu = renderer.upload(&scene)?;
+    Ok((seq.index, scene, gpu, plan.rig(seq)))
+}
+
+/// The renderer, checked against every lens the pending frames use, and the first pending
+/// sequence's scene; the first scene of every other kind they use is built once to check its
+/// config and assets.
+fn prepare(config: &GenerateConfig, plan: &Plan, pending: &[u64], first: u64) -> Result<(Renderer, Loaded)> {
+    let renderer = Renderer::new(config.render.settings())?;
+    let mut sequences: Vec<&SequencePlan> = pending.iter().map(|&f| plan.locate(f).0).collect();
+    sequences.dedup_by_key(|s| s.index);
+    for seq in &sequences {
+        for rig_camera in &plan.rig(seq).cameras {
+            renderer.check_view(&rig_camera.camera).map_err(|e| {
+                let [w, h] = config.resolution;
+                DatasetError::config(
+                    config.source.file.as_deref().unwrap_or("config"),
+                    "resolution",
+                    format!("{w}×{h} cannot be rendered here: {e}; choose a smaller resolution (--resolution)"),
+                )
+            })?;
+        }
+    }
+    let loaded = load(plan, plan.locate(first).0, &renderer)?;
+    let mut kinds = vec![plan.locate(first).0.kind];
+    for seq in sequences {
+        if !kinds.contains(&seq.kind) {
+            kinds.push(seq.kind);
+            load(plan, seq, &renderer)?;
+        }
+    }
+    Ok((renderer, loaded))
+}
+
+/// Refuses, before anything is written, an --out that is a file, that holds another dataset,
+/// or that holds anything at all but no svdist manifest: a folder of the user's own.
+fn check_out_folder(layout: &Layout, manifest_bytes: &[u8]) -> Result<()> {
+    let root = &layout.root;
+    match std::fs::metadata(root) {
+        Ok(m) if !m.is_dir() => {
+            return Err(DatasetError::Invalid(format!("{}: not a folder", root.display())));
+        }
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(DatasetError::write(root, e)),
+    }
+    match std::fs::read(layout.manifest()) {
+        Ok(existing) if existing != manifest_bytes => {
+            if let Err(e) = crate::manifest::Manifest::parse(&existing, &layout.manifest()) {
+                return Err(DatasetError::Invalid(format!(
+                    "{e}; the folder's manifest is damaged: remove it to write this dataset into {}",
+                    root.display()
+                )));
+            }
+            Err(DatasetError::Invalid(format!(
+                "{}: holds another dataset (its manifest.json differs from what this config and seed \
+                 give); resume only with the same config, seed and generator, or choose another --out",
+                root.display()
+            )))
+        }
+        Ok(_) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if let Some(foreign) = foreign_entry(layout)? {
+                return Err(DatasetError::Invalid(format!(
+                    "{}: not empty and not an svdist dataset (no manifest.json; it holds {}); \
+                     nothing was written. Choose an empty or new folder for --out",
+                    root.display(),
+                    foreign.display()
+                )));
+            }
+            Ok(())
+        }
+        Err(e) => Err(DatasetError::read(layout.manifest(), e)),
+    }
+}
+
+/// Something in a folder without a manifest that a killed run of ours cannot have left: our
+/// runs leave only temporary files and, from versions that made the folders first, empty
+/// layout folders.
+fn foreign_entry(layout: &Layout) -> Result<Option<PathBuf>> {
+    let ours = layout.folders();
+    let entries = std::fs::read_dir(&layout.root).map_err(|e| DatasetError::read(&layout.root, e))?;
+    for entry in entries {
+        let path = entry.map_err(|e| DatasetError::read(&layout.root, e))?.path();
+        if fs::parse_temp(&path).is_some() && path.is_file() {
+            continue;
+        }
+        if ours.contains(&path) && path.is_dir() {
+            let inner = std::fs::read_dir(&path).map_err(|e| DatasetError::read(&path, e))?;
+            let mut only_temp = true;
+            for e in inner {
+                let p = e.map_err(|e| DatasetError::read(&path, e))?.path();
+                if fs::parse_temp(&p).is_none() {
+                    return Ok(Some(p));
+                }
+                only_temp &= p.is_file();
+            }
+            if only_temp {
+                continue;
+            }
+        }
+        return Ok(Some(path));
+    }
+    Ok(None)
 }
 
 fn vehicle_data(scene: &Scene, seq: &SequencePlan, frame: u64, t: f64) -> VehicleData {

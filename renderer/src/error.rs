@@ -8,6 +8,21 @@ pub enum RenderError {
          (`apt-get install mesa-vulkan-drivers`)"
     )]
     NoAdapter(String),
+    #[error(
+        "no graphics adapter here renders correctly: each failed svdist's start-up self-check, which \
+         renders a known scene and compares every pixel with its exact answer.\n{0}\nsvdist renders \
+         with Vulkan, Metal or DirectX 12: install a GPU driver, or on a machine without a GPU install \
+         Mesa's software Vulkan device (`apt-get install mesa-vulkan-drivers`). If WGPU_BACKEND is set, \
+         unset it or set it to vulkan"
+    )]
+    NoWorkingAdapter(String),
+    #[error("{what} needs {needed} bytes in one GPU buffer, more than this adapter's {limit} ({adapter})")]
+    TooLarge {
+        what: String,
+        needed: u64,
+        limit: u64,
+        adapter: String,
+    },
     #[error("the graphics adapter refused to create a device: {0}")]
     Device(String),
     #[error("the scene is not valid for rendering: {0}")]

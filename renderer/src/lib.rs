@@ -13,6 +13,7 @@ mod frame;
 mod gpu;
 mod renderer;
 mod scene_gpu;
+mod self_check;
 mod settings;
 
 pub use cube::{BACK_FACE_THETA, face_count, face_size};

@@ -13,7 +13,8 @@ use wgpu::util::DeviceExt;
 use crate::cube;
 use crate::error::RenderError;
 use crate::frame::{Frame, Timings};
-use crate::gpu::Gpu;
+use crate::gpu::{self, Gpu};
+use crate::self_check;
 use crate::scene_gpu::GpuScene;
 use crate::settings::RenderSettings;
 
@@ -27,6 +28,9 @@ const FACE_UNIFORM_STRIDE: u64 = 256;
 const FACES: u32 = 6;
 const WORKGROUP: u32 = 8;
 const MAX_SAMPLES: u32 = 16;
+/// Nearer than a micrometre or farther than a kilometre is no camera's near plane.
+pub const NEAR_RANGE: std::ops::RangeInclusive<f64> = 1e-6..=1e3;
+const MAX_OVERSAMPLING: f64 = 16.0;
 /// Lenses whose ray tables stay on the GPU between frames (a sequence reuses its four).
 const RAY_CACHE: usize = 8;
 
@@ -84,6 +88,19 @@ struct Outputs {
     further: wgpu::Buffer,
     /// That search's indirect dispatch arguments, counted up by the main pass.
     further_dispatch: wgpu::Buffer,
+}
+
+/// What `Renderer::pipelines` makes, before the renderer owns it.
+struct Pipelines {
+    scene_layout: wgpu::BindGroupLayout,
+    resolve_layout: wgpu::BindGroupLayout,
+    dispatch_layout: wgpu::BindGroupLayout,
+    transform_layout: wgpu::BindGroupLayout,
+    transform_pipeline: wgpu::ComputePipeline,
+    visibility_pipelines: [wgpu::RenderPipeline; 3],
+    resolve_pipelines: [wgpu::ComputePipeline; 2],
+    face_bind_group: wgpu::BindGroup,
+    params: wgpu::Buffer,
 }
 
 pub struct Renderer {
@@ -159,7 +176,53 @@ impl Renderer {
                 "oversampling and near must be positive, got {settings:?}"
             )));
         }
-        let gpu = Gpu::new()?;
+        if !NEAR_RANGE.contains(&settings.near) || settings.oversampling > MAX_OVERSAMPLING {
+            return Err(RenderError::Settings(format!(
+                "near must be within {NEAR_RANGE:?} m and oversampling at most {MAX_OVERSAMPLING}, got {settings:?}"
+            )));
+        }
+        let mut tried = Vec::new();
+        for adapter in Gpu::adapters()? {
+            let name = gpu::describe(&adapter.get_info());
+            let built = Gpu::open(&adapter).and_then(|gpu| Renderer::build(settings, gpu));
+            let checked = built.map_err(|e| e.to_string()).and_then(|mut renderer| {
+                self_check::check(&mut renderer)?;
+                Ok(renderer)
+            });
+            match checked {
+                Ok(renderer) => return Ok(renderer),
+                Err(why) => tried.push((name, why)),
+            }
+        }
+        if tried.is_empty() {
+            return Err(RenderError::NoAdapter("wgpu lists none".into()));
+        }
+        Err(self_check::refusal(tried))
+    }
+
+    /// The pipelines and fixed resources on one device, inside error scopes so that a shader or
+    /// pipeline the driver rejects is an error of this adapter's.
+    fn build(settings: RenderSettings, gpu: Gpu) -> Result<Renderer, RenderError> {
+        let parts = gpu.scoped(|| Ok(Renderer::pipelines(&gpu, &settings)))?;
+        Ok(Renderer {
+            gpu,
+            settings,
+            scene_layout: parts.scene_layout,
+            resolve_layout: parts.resolve_layout,
+            dispatch_layout: parts.dispatch_layout,
+            transform_layout: parts.transform_layout,
+            transform_pipeline: parts.transform_pipeline,
+            visibility_pipelines: parts.visibility_pipelines,
+            resolve_pipelines: parts.resolve_pipelines,
+            face_bind_group: parts.face_bind_group,
+            params: parts.params,
+            targets: None,
+            outputs: None,
+            rays: Vec::new(),
+        })
+    }
+
+    fn pipelines(gpu: &Gpu, settings: &RenderSettings) -> Pipelines {
         let device = &gpu.device;
         let both = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::COMPUTE;
         let compute = wgpu::ShaderStages::COMPUTE;
@@ -363,9 +426,7 @@ impl Renderer {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        Ok(Renderer {
-            gpu,
-            settings,
+        Pipelines {
             scene_layout,
             resolve_layout,
             dispatch_layout,
@@ -375,10 +436,19 @@ impl Renderer {
             resolve_pipelines,
             face_bind_group,
             params,
-            targets: None,
-            outputs: None,
-            rays: Vec::new(),
-        })
+        }
+    }
+
+    /// Refuses, before anything is drawn, a lens whose per-pixel buffers this adapter cannot
+    /// bind. Callers validating a whole config ask it for every lens before writing anything.
+    pub fn check_view(&self, camera: &Camera) -> Result<(), RenderError> {
+        let (width, height) = camera.size();
+        let pixels = width as u64 * height as u64;
+        let size = format!("a {width}×{height} image");
+        self.gpu.fits(&format!("the per-pixel output of {size}"), pixels * 12)?;
+        self.gpu
+            .fits(&format!("the ray table of {size}"), pixels * size_of::<[f32; 4]>() as u64)?;
+        self.gpu.fits(&format!("the further-search list of {size}"), 4 * (pixels + 1))
     }
 
     /// The adapter in use, for logs and benchmark reports.
@@ -392,7 +462,7 @@ impl Renderer {
 
     /// Uploads a scene's static data once; render it at any time t afterwards.
     pub fn upload(&self, scene: &Scene) -> Result<GpuScene, RenderError> {
-        GpuScene::new(&self.gpu, scene)
+        self.gpu.scoped(|| GpuScene::new(&self.gpu, scene))
     }
 
     /// Renders the four cameras of a rig mounted on the scene's ego vehicle at time t.
@@ -435,6 +505,20 @@ impl Renderer {
     }
 
     fn render_view(&mut self, gpu_scene: &GpuScene, scene: &Scene, t: f64, view: &View) -> Result<Frame, RenderError> {
+        self.check_view(view.camera)?;
+        let scope = self.gpu.open_scope();
+        let frame = self.render_view_in_scope(gpu_scene, scene, t, view);
+        self.gpu.close(scope)?;
+        frame
+    }
+
+    fn render_view_in_scope(
+        &mut self,
+        gpu_scene: &GpuScene,
+        scene: &Scene,
+        t: f64,
+        view: &View,
+    ) -> Result<Frame, RenderError> {
         let (width, height) = view.camera.size();
         let face_count = cube::face_count(view.camera);
         let face_size =

@@ -72,14 +72,15 @@ pub struct GpuScene {
     triangle_count: usize,
 }
 
-fn storage(gpu: &Gpu, label: &str, bytes: &[u8]) -> wgpu::Buffer {
+fn storage(gpu: &Gpu, label: &str, bytes: &[u8]) -> Result<wgpu::Buffer, RenderError> {
+    gpu.fits(&format!("the scene's {label}"), bytes.len() as u64)?;
     // Empty bindings are not allowed; a scene with no textures still binds four bytes.
     let bytes = if bytes.is_empty() { &[0u8; 4][..] } else { bytes };
-    gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+    Ok(gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some(label),
         contents: bytes,
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-    })
+    }))
 }
 
 impl GpuScene {
@@ -155,6 +156,7 @@ impl GpuScene {
             owners.extend(std::iter::repeat_n(i as u32, meshes[inst.mesh].vertex_count as usize));
         }
         let camera_vertex_count = owners.len() as u32;
+        gpu.fits("the scene's camera-space vertices", owners.len() as u64 * 16)?;
         let camera_positions = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("camera positions"),
             size: (owners.len().max(1) * 16) as u64,
@@ -168,13 +170,13 @@ impl GpuScene {
             mapped_at_creation: false,
         });
         Ok(GpuScene {
-            vertices: storage(gpu, "vertices", bytemuck::cast_slice(&vertices)),
-            indices: storage(gpu, "indices", bytemuck::cast_slice(&indices)),
-            adjacency: storage(gpu, "adjacency", bytemuck::cast_slice(&adjacency)),
-            materials: storage(gpu, "materials", bytemuck::cast_slice(&materials)),
-            texels: storage(gpu, "texels", &texels),
+            vertices: storage(gpu, "vertices", bytemuck::cast_slice(&vertices))?,
+            indices: storage(gpu, "indices", bytemuck::cast_slice(&indices))?,
+            adjacency: storage(gpu, "adjacency", bytemuck::cast_slice(&adjacency))?,
+            materials: storage(gpu, "materials", bytemuck::cast_slice(&materials))?,
+            texels: storage(gpu, "texels", &texels)?,
             instances,
-            owners: storage(gpu, "owners", bytemuck::cast_slice(&owners)),
+            owners: storage(gpu, "owners", bytemuck::cast_slice(&owners))?,
             camera_positions,
             camera_vertex_count,
             camera_bases,
