@@ -335,16 +335,9 @@ fn syntax_error(text: &str, path: &Path, e: &serde_json::Error) -> CalibrationEr
     let rest = rest.trim_start_matches('-');
     if rest.starts_with("NaN") || rest.starts_with("Infinity") {
         let before = &text[..offset.min(text.len())];
-        let key = before
-            .rfind(':')
-            .and_then(|colon| {
-                let k = before[..colon].trim_end().strip_suffix('"')?;
-                Some(&k[k.rfind('"')? + 1..])
-            })
-            .unwrap_or("?");
         return CalibrationError::Field {
             path: path.to_owned(),
-            field: key.to_owned(),
+            field: json_path_at(before).unwrap_or_else(|| "?".to_owned()),
             problem: "must be a finite number, got NaN or Infinity".into(),
         };
     }
@@ -352,4 +345,64 @@ fn syntax_error(text: &str, path: &Path, e: &serde_json::Error) -> CalibrationEr
         path: path.to_owned(),
         message: e.to_string(),
     }
+}
+
+/// The JSON path (`intrinsic.k2`, `extrinsic.quaternion[0]`) of the value that starts where
+/// `before` ends, from a scan of the (valid up to there) JSON text before it. `None` at the root.
+fn json_path_at(before: &str) -> Option<String> {
+    enum Frame {
+        Object { key: Option<String> },
+        Array { index: usize },
+    }
+    let mut stack: Vec<Frame> = Vec::new();
+    let mut chars = before.char_indices().peekable();
+    let mut last_string: Option<String> = None;
+    while let Some((_, c)) = chars.next() {
+        match c {
+            '"' => {
+                let mut s = String::new();
+                while let Some((_, c)) = chars.next() {
+                    match c {
+                        '\\' => {
+                            if let Some((_, e)) = chars.next() {
+                                s.push(e);
+                            }
+                        }
+                        '"' => break,
+                        c => s.push(c),
+                    }
+                }
+                last_string = Some(s);
+            }
+            ':' => {
+                if let Some(Frame::Object { key }) = stack.last_mut() {
+                    *key = last_string.take();
+                }
+            }
+            ',' => match stack.last_mut() {
+                Some(Frame::Array { index }) => *index += 1,
+                Some(Frame::Object { key }) => *key = None,
+                None => {}
+            },
+            '{' => stack.push(Frame::Object { key: None }),
+            '[' => stack.push(Frame::Array { index: 0 }),
+            '}' | ']' => {
+                stack.pop();
+            }
+            _ => {}
+        }
+    }
+    let mut out = String::new();
+    for f in &stack {
+        match f {
+            Frame::Object { key } => {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(key.as_deref()?);
+            }
+            Frame::Array { index } => out.push_str(&format!("[{index}]")),
+        }
+    }
+    (!out.is_empty()).then_some(out)
 }

@@ -83,6 +83,10 @@ impl_from_model!(
     Stereographic
 );
 
+/// The largest magnitude of any lens parameter (pixels, pixel offsets, coefficients): far beyond
+/// any real lens, and small enough that projection stays finite for every accepted lens.
+pub const MAX_PARAMETER: f64 = 1.0e6;
+
 /// A validated lens: project, unproject, and its valid maximum incidence angle θ_max.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
@@ -100,6 +104,12 @@ impl Camera {
         for (field, value) in m.parameters() {
             if !value.is_finite() {
                 return Err(CameraError::new(field, format!("must be a finite number, got {value}")));
+            }
+            if value.abs() > MAX_PARAMETER {
+                return Err(CameraError::new(
+                    field,
+                    format!("{value} is beyond ±{MAX_PARAMETER:e}, far outside any real lens"),
+                ));
             }
         }
         let (w, h) = m.size();

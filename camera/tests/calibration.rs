@@ -133,8 +133,8 @@ fn bad_input_names_file_and_field() {
         ),
         (Box::new(|s| s.replace("\"k3\": 48.275,", "")), "intrinsic.k3"),
         (Box::new(|s| s.replace("339.749", "\"big\"")), "intrinsic.k1"),
-        (Box::new(|s| s.replace("-31.988", "NaN")), "k2"),
-        (Box::new(|s| s.replace("48.275", "-Infinity")), "k3"),
+        (Box::new(|s| s.replace("-31.988", "NaN")), "intrinsic.k2"),
+        (Box::new(|s| s.replace("48.275", "-Infinity")), "intrinsic.k3"),
         (
             Box::new(|s| s.replace("\"width\": 1280.0", "\"width\": 0.0")),
             "intrinsic.width",

@@ -485,37 +485,13 @@ impl GenerateConfig {
             ),
         };
         let folder_overridden = lookup(&overrides, "assets.folder").is_some();
-        let mut c = if overrides.is_empty() {
-            SceneConfig::from_toml_str(&base_text, &base_origin)?
-        } else {
-            let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| DatasetError::Config {
-                origin: base_origin.display().to_string(),
-                message: e.message().trim_end().to_owned(),
-            })?;
-            let mut ignored = BTreeMap::new();
-            merge(&mut base, overrides.clone(), "", "", &mut ignored);
-            // Errors name the key as the dataset config spells it, and the layer that set it.
-            let mut c: SceneConfig = serde_path_to_error::deserialize(toml::Value::Table(base)).map_err(|e| {
-                let key = e.path().to_string();
-                let origin = if lookup(&overrides, &key).is_some() {
-                    self.origin()
-                } else {
-                    base_origin.display().to_string()
-                };
-                DatasetError::config(
-                    origin,
-                    format!("scene.{name}.{key}"),
-                    e.into_inner().message().trim_end(),
-                )
-            })?;
-            c.source = Some(PathBuf::from(format!(
-                "[scene.{name}] of {} over {}",
-                self.origin(),
-                base_origin.display()
-            )));
-            c.validate()?;
-            c
-        };
+        let mut c = SceneConfig::from_layers(
+            &base_text,
+            &base_origin,
+            &overrides,
+            Path::new(&self.origin()),
+            &format!("scene.{name}"),
+        )?;
         // A relative asset folder starts from the file that names it: the dataset config for
         // `[scene.<kind>.assets] folder`, the scene config file for its own.
         let base = if folder_overridden { self.source.base_dir.clone() } else { file_dir };
@@ -982,7 +958,7 @@ mod tests {
     #[test]
     fn a_bad_scene_override_names_the_dataset_config_key() {
         let e = refusal("[scene.parking-lot]\nduration = \"long\"");
-        assert!(e.starts_with("bad.toml: `scene.parking-lot.duration`"), "{e}");
+        assert!(e.starts_with("bad.toml: ") && e.contains("`scene.parking-lot.duration`"), "{e}");
         assert!(!e.contains("line "), "no line of a synthetic merged text: {e}");
     }
 

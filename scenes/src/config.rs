@@ -412,20 +412,71 @@ impl SceneConfig {
         c
     }
 
-    /// Parses TOML; `origin` names the text in errors.
+    /// Parses TOML; `origin` names the text in errors, which give the line, column and key path.
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<SceneConfig> {
-        let mut c: SceneConfig = toml::from_str(text).map_err(|e| {
-            // One line: where, then what (toml's Display spans several lines with a snippet).
-            let at = e.span().map(|s| {
-                let before = &text[..s.start.min(text.len())];
-                let line = before.matches('\n').count() + 1;
-                let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-                format!("line {line}, column {col}: ")
-            });
-            SceneError::config(origin, format!("{}{}", at.unwrap_or_default(), e.message().trim_end()))
-        })?;
+        let mut c: SceneConfig = toml::from_str(text).map_err(|e| toml_error(text, origin, &e))?;
         c.source = Some(origin.to_path_buf());
         c.validate()?;
+        Ok(c)
+    }
+
+    /// A config from a base text (a built-in default or the user's scene file) with override
+    /// keys on top, as a dataset config's `[scene.<kind>]` table gives them: tables merge key by
+    /// key, any other value replaces the base's. Every error names where the offending key was
+    /// written: `overrides_origin` and `{overrides_prefix}.{key}` for keys that the overrides set,
+    /// else `base_origin` (with the line in the base text) and the key. Never a line of a merged
+    /// text that the user has not seen.
+    pub fn from_layers(
+        base_text: &str,
+        base_origin: &Path,
+        overrides: &toml::Table,
+        overrides_origin: &Path,
+        overrides_prefix: &str,
+    ) -> Result<SceneConfig> {
+        if overrides.is_empty() {
+            return Self::from_toml_str(base_text, base_origin);
+        }
+        // The base alone must parse; its own errors are on its own lines.
+        let mut merged: toml::Table = toml::from_str(base_text).map_err(|e| toml_error(base_text, base_origin, &e))?;
+        let _: SceneConfig = toml::from_str(base_text).map_err(|e| toml_error(base_text, base_origin, &e))?;
+        let mut set = Vec::new();
+        merge_tables(&mut merged, overrides, "", &mut set);
+        let full = |key: &str| {
+            if overrides_prefix.is_empty() {
+                key.to_string()
+            } else {
+                format!("{overrides_prefix}.{key}")
+            }
+        };
+        let by_overrides = |key: &str| {
+            set.iter().any(|p: &String| {
+                p == key
+                    || key.starts_with(&format!("{p}."))
+                    || key.starts_with(&format!("{p}["))
+                    || p.starts_with(&format!("{key}."))
+            })
+        };
+        let blame = |key: &str, message: &str| -> SceneError {
+            if by_overrides(key) {
+                let message = match message.strip_prefix(key) {
+                    Some(rest) if !key.is_empty() => format!("{}{rest}", full(key)),
+                    _ => format!("`{}`: {message}", full(key)),
+                };
+                SceneError::config(overrides_origin, message)
+            } else {
+                let at = key_line(base_text, key)
+                    .map(|l| format!("line {l}: "))
+                    .unwrap_or_default();
+                SceneError::config(base_origin, format!("{at}{message}"))
+            }
+        };
+        let text = toml::to_string(&merged).map_err(|e| SceneError::config(overrides_origin, e.to_string()))?;
+        let mut c: SceneConfig = toml::from_str(&text).map_err(|e| {
+            let key = e.span().and_then(|s| key_path_at(&text, s)).unwrap_or_default();
+            blame(&key, e.message().trim_end())
+        })?;
+        c.source = Some(base_origin.to_path_buf());
+        c.check().map_err(|(key, message)| blame(&key, &message))?;
         Ok(c)
     }
 
@@ -470,55 +521,96 @@ impl SceneConfig {
         })
     }
 
-    /// Checks ranges and names; called by every constructor and by `generate`.
+    /// Checks ranges, names and sizes; called by every constructor and by `generate`. Quick: it
+    /// bounds every count, size and the scene's total size before anything is generated, so that
+    /// no config can exhaust memory or time (the bounds are in `docs/scenes.md`).
     pub fn validate(&self) -> Result<()> {
-        let err = |m: String| Err(SceneError::config(self.origin(), m));
-        let pos = |name: &str, v: f64| -> Result<()> {
-            if v.is_finite() && v > 0.0 {
+        self.check()
+            .map_err(|(_, message)| SceneError::config(self.origin(), message))
+    }
+
+    /// `validate`, with the dotted key path each problem is about: `Err((key, message))`.
+    fn check(&self) -> std::result::Result<(), (String, String)> {
+        fn fail<T>(key: &str, message: String) -> std::result::Result<T, (String, String)> {
+            Err((key.to_string(), message))
+        }
+        type Check = std::result::Result<(), (String, String)>;
+        let pos = |name: &str, v: f64, max: f64| -> Check {
+            if v.is_finite() && v > 0.0 && v <= max {
                 Ok(())
+            } else if v.is_finite() && v > max {
+                fail(name, format!("{name} must be at most {max}, got {v}"))
             } else {
-                err(format!("{name} must be a positive number, got {v}"))
+                fail(name, format!("{name} must be a positive number, got {v}"))
             }
         };
-        let nonneg = |name: &str, v: f64| -> Result<()> {
-            if v.is_finite() && v >= 0.0 {
+        let nonneg = |name: &str, v: f64, max: f64| -> Check {
+            if v.is_finite() && (0.0..=max).contains(&v) {
                 Ok(())
+            } else if v.is_finite() && v > max {
+                fail(name, format!("{name} must be at most {max}, got {v}"))
             } else {
-                err(format!("{name} must be ≥ 0, got {v}"))
+                fail(name, format!("{name} must be ≥ 0, got {v}"))
             }
         };
-        let range = |name: &str, r: Range| -> Result<()> {
+        let range = |name: &str, r: Range| -> Check {
             if r[0].is_finite() && r[1].is_finite() && r[0] <= r[1] {
                 Ok(())
             } else {
-                err(format!("{name} must be [min, max] with min ≤ max, got {r:?}"))
+                fail(name, format!("{name} must be [min, max] with min ≤ max, got {r:?}"))
             }
         };
-        let colors = |name: &str, c: &[Rgb]| -> Result<()> {
+        let colors = |name: &str, c: &[Rgb]| -> Check {
             if c.is_empty() {
-                return err(format!("{name} must list at least one colour"));
+                return fail(name, format!("{name} must list at least one colour"));
+            }
+            if c.len() > limits::MAX_COLOURS {
+                return fail(
+                    name,
+                    format!("{name} lists {} colours; at most {}", c.len(), limits::MAX_COLOURS),
+                );
             }
             if c.iter().flatten().any(|v| !(0.0..=1.0).contains(v)) {
-                return err(format!("{name}: colour components must be in [0, 1]"));
+                return fail(name, format!("{name}: colour components must be in [0, 1]"));
             }
             Ok(())
         };
-        let fraction = |name: &str, v: f64| -> Result<()> {
+        let fraction = |name: &str, v: f64| -> Check {
             if (0.0..=1.0).contains(&v) {
                 Ok(())
             } else {
-                err(format!("{name} must be in [0, 1], got {v}"))
+                fail(name, format!("{name} must be in [0, 1], got {v}"))
             }
         };
+        let count = |name: &str, v: u32, max: u32| -> Check {
+            if v <= max {
+                Ok(())
+            } else {
+                fail(name, format!("{name} must be at most {max}, got {v}"))
+            }
+        };
+        use limits::*;
 
-        pos("duration", self.duration)?;
-        if !(16..=4096).contains(&self.texture_size) || !(16..=4096).contains(&self.ground_texture_size) {
-            return err("texture_size and ground_texture_size must be in 16..=4096".into());
+        pos("duration", self.duration, MAX_DURATION)?;
+        if !(16..=4096).contains(&self.texture_size) {
+            return fail(
+                "texture_size",
+                "texture_size and ground_texture_size must be in 16..=4096".into(),
+            );
+        }
+        if !(16..=4096).contains(&self.ground_texture_size) {
+            return fail(
+                "ground_texture_size",
+                "texture_size and ground_texture_size must be in 16..=4096".into(),
+            );
         }
         let l = &self.lighting;
         range("lighting.sun_elevation_deg", l.sun_elevation_deg)?;
         if l.sun_elevation_deg[0] < 0.0 || l.sun_elevation_deg[1] > 90.0 {
-            return err("lighting.sun_elevation_deg must lie in [0, 90]".into());
+            return fail(
+                "lighting.sun_elevation_deg",
+                "lighting.sun_elevation_deg must lie in [0, 90]".into(),
+            );
         }
         range("lighting.sun_azimuth_deg", l.sun_azimuth_deg)?;
         range("lighting.sun_intensity", l.sun_intensity)?;
@@ -535,10 +627,18 @@ impl SceneConfig {
             ("ego.wheelbase", e.wheelbase),
             ("ego.wheel_radius", e.wheel_radius),
         ] {
-            pos(n, v)?;
+            pos(n, v, MAX_EGO_SIZE)?;
         }
         if e.wheelbase >= e.front || 2.0 * e.wheel_radius >= e.height {
-            return err("ego: wheelbase must be shorter than front, wheels lower than the body".into());
+            let key = if e.wheelbase >= e.front {
+                "ego.wheelbase"
+            } else {
+                "ego.wheel_radius"
+            };
+            return fail(
+                key,
+                "ego: wheelbase must be shorter than front, wheels lower than the body".into(),
+            );
         }
         colors("ego.paint", std::slice::from_ref(&e.paint))?;
 
@@ -555,16 +655,30 @@ impl SceneConfig {
             ("actors.tree_height", a.tree_height),
         ] {
             range(n, r)?;
-            pos(n, r[0])?;
+            pos(n, r[0], MAX_ACTOR_SIZE)?;
+            pos(n, r[1], MAX_ACTOR_SIZE)?;
         }
         if a.vehicle_styles.is_empty() {
-            return err("actors.vehicle_styles must list at least one style".into());
+            return fail(
+                "actors.vehicle_styles",
+                "actors.vehicle_styles must list at least one style".into(),
+            );
+        }
+        if a.vehicle_styles.len() > MAX_COLOURS {
+            return fail(
+                "actors.vehicle_styles",
+                format!(
+                    "actors.vehicle_styles lists {} styles; at most {MAX_COLOURS}",
+                    a.vehicle_styles.len()
+                ),
+            );
         }
         for s in &a.vehicle_styles {
             if !["sedan", "hatchback", "suv", "van"].contains(&s.as_str()) {
-                return err(format!(
-                    "actors.vehicle_styles: unknown style `{s}` (sedan, hatchback, suv, van)"
-                ));
+                return fail(
+                    "actors.vehicle_styles",
+                    format!("actors.vehicle_styles: unknown style `{s}` (sedan, hatchback, suv, van)"),
+                );
             }
         }
         colors("actors.vehicle_colors", &a.vehicle_colors)?;
@@ -575,8 +689,15 @@ impl SceneConfig {
 
         let p = &self.parking_lot;
         if p.aisles == 0 || p.bays_per_row < 3 {
-            return err("parking_lot: need aisles ≥ 1 and bays_per_row ≥ 3".into());
+            let key = if p.aisles == 0 {
+                "parking_lot.aisles"
+            } else {
+                "parking_lot.bays_per_row"
+            };
+            return fail(key, "parking_lot: need aisles ≥ 1 and bays_per_row ≥ 3".into());
         }
+        count("parking_lot.aisles", p.aisles, MAX_AISLES)?;
+        count("parking_lot.bays_per_row", p.bays_per_row, MAX_BAYS_PER_ROW)?;
         for (n, v) in [
             ("parking_lot.bay_width", p.bay_width),
             ("parking_lot.bay_depth", p.bay_depth),
@@ -586,34 +707,63 @@ impl SceneConfig {
             ("parking_lot.kerb_height", p.kerb_height),
             ("parking_lot.kerb_width", p.kerb_width),
             ("parking_lot.sidewalk_width", p.sidewalk_width),
+        ] {
+            pos(n, v, MAX_WIDTH)?;
+        }
+        for (n, v) in [
             ("parking_lot.ego_speed", p.ego_speed),
             ("parking_lot.ego_turn_speed", p.ego_turn_speed),
             ("parking_lot.ego_deceleration", p.ego_deceleration),
-            ("parking_lot.ego_turn_radius", p.ego_turn_radius),
         ] {
-            pos(n, v)?;
+            pos(n, v, MAX_SPEED)?;
         }
-        nonneg("parking_lot.ego_hold", p.ego_hold)?;
+        pos("parking_lot.ego_turn_radius", p.ego_turn_radius, MAX_WIDTH)?;
+        nonneg("parking_lot.ego_hold", p.ego_hold, MAX_DURATION)?;
         fraction("parking_lot.occupancy", p.occupancy)?;
         if p.ego_turn_speed > p.ego_speed {
-            return err("parking_lot.ego_turn_speed must not exceed parking_lot.ego_speed".into());
+            return fail(
+                "parking_lot.ego_turn_speed",
+                "parking_lot.ego_turn_speed must not exceed parking_lot.ego_speed".into(),
+            );
         }
         if !["buildings", "hedges", "mixed"].contains(&p.border.as_str()) {
-            return err(format!(
-                "parking_lot.border must be \"buildings\", \"hedges\" or \"mixed\", got \"{}\"",
-                p.border
-            ));
+            return fail(
+                "parking_lot.border",
+                format!(
+                    "parking_lot.border must be \"buildings\", \"hedges\" or \"mixed\", got \"{}\"",
+                    p.border
+                ),
+            );
         }
         if p.building_storeys[0] == 0 || p.building_storeys[0] > p.building_storeys[1] {
-            return err("parking_lot.building_storeys must be [min, max] with 1 ≤ min ≤ max".into());
+            return fail(
+                "parking_lot.building_storeys",
+                "parking_lot.building_storeys must be [min, max] with 1 ≤ min ≤ max".into(),
+            );
+        }
+        count("parking_lot.building_storeys", p.building_storeys[1], MAX_STOREYS)?;
+        for (n, v) in [
+            ("parking_lot.pedestrians", p.pedestrians),
+            ("parking_lot.cyclists", p.cyclists),
+            ("parking_lot.motorcyclists", p.motorcyclists),
+            ("parking_lot.moving_vehicles", p.moving_vehicles),
+            ("parking_lot.light_poles", p.light_poles),
+            ("parking_lot.signs", p.signs),
+            ("parking_lot.trees", p.trees),
+        ] {
+            count(n, v, MAX_COUNT)?;
         }
 
         let s = &self.street;
         if s.lanes_per_direction == 0 {
-            return err("street.lanes_per_direction must be ≥ 1".into());
+            return fail(
+                "street.lanes_per_direction",
+                "street.lanes_per_direction must be ≥ 1".into(),
+            );
         }
+        count("street.lanes_per_direction", s.lanes_per_direction, MAX_LANES)?;
+        pos("street.length", s.length, MAX_STREET_LENGTH)?;
         for (n, v) in [
-            ("street.length", s.length),
             ("street.lane_width", s.lane_width),
             ("street.sidewalk_width", s.sidewalk_width),
             ("street.kerb_height", s.kerb_height),
@@ -621,34 +771,206 @@ impl SceneConfig {
             ("street.line_width", s.line_width),
             ("street.dash_length", s.dash_length),
             ("street.dash_gap", s.dash_gap),
-            ("street.ego_speed", s.ego_speed),
-            ("street.ego_acceleration", s.ego_acceleration),
         ] {
-            pos(n, v)?;
+            pos(n, v, MAX_WIDTH)?;
         }
-        nonneg("street.parking_lane_width", s.parking_lane_width)?;
-        nonneg("street.bike_lane_width", s.bike_lane_width)?;
-        nonneg("street.ego_start_speed", s.ego_start_speed)?;
+        pos("street.ego_speed", s.ego_speed, MAX_SPEED)?;
+        pos("street.ego_acceleration", s.ego_acceleration, MAX_SPEED)?;
+        nonneg("street.parking_lane_width", s.parking_lane_width, MAX_WIDTH)?;
+        nonneg("street.bike_lane_width", s.bike_lane_width, MAX_WIDTH)?;
+        nonneg("street.ego_start_speed", s.ego_start_speed, MAX_SPEED)?;
         fraction("street.parked_density", s.parked_density)?;
         range("street.vehicle_speed", s.vehicle_speed)?;
+        nonneg("street.vehicle_speed", s.vehicle_speed[0], MAX_SPEED)?;
+        nonneg("street.vehicle_speed", s.vehicle_speed[1], MAX_SPEED)?;
         range("street.building_gap", s.building_gap)?;
-        nonneg("street.building_gap", s.building_gap[0])?;
+        nonneg("street.building_gap", s.building_gap[0], MAX_WIDTH)?;
+        nonneg("street.building_gap", s.building_gap[1], MAX_WIDTH)?;
         if s.building_storeys[0] == 0 || s.building_storeys[0] > s.building_storeys[1] {
-            return err("street.building_storeys must be [min, max] with 1 ≤ min ≤ max".into());
+            return fail(
+                "street.building_storeys",
+                "street.building_storeys must be [min, max] with 1 ≤ min ≤ max".into(),
+            );
         }
+        count("street.building_storeys", s.building_storeys[1], MAX_STOREYS)?;
         if s.length < 60.0 {
-            return err("street.length must be at least 60 m".into());
+            return fail("street.length", "street.length must be at least 60 m".into());
         }
+        for (n, v) in [
+            ("street.moving_vehicles", s.moving_vehicles),
+            ("street.pedestrians", s.pedestrians),
+            ("street.cyclists", s.cyclists),
+            ("street.motorcyclists", s.motorcyclists),
+            ("street.signs", s.signs),
+            ("street.trees", s.trees),
+            ("street.light_poles", s.light_poles),
+        ] {
+            count(n, v, MAX_COUNT)?;
+        }
+        count("street.crosswalks", s.crosswalks, MAX_CROSSWALKS)?;
 
         for c in &self.assets.replace_builtin {
-            self.class(c, "assets.replace_builtin")?;
+            self.class(c, "assets.replace_builtin")
+                .map_err(|e| ("assets.replace_builtin".to_string(), strip_origin(e)))?;
         }
-        for f in &self.assets.files {
-            self.class(&f.class, &format!("assets.files entry `{}`", f.path.display()))?;
-            pos("assets.files.scale", f.scale)?;
+        for (i, f) in self.assets.files.iter().enumerate() {
+            let key = format!("assets.files[{i}]");
+            self.class(&f.class, &format!("assets.files entry `{}`", f.path.display()))
+                .map_err(|e| (format!("{key}.class"), strip_origin(e)))?;
+            pos("assets.files.scale", f.scale, MAX_ASSET_SCALE).map_err(|(_, m)| (format!("{key}.scale"), m))?;
+            if !f.yaw_deg.is_finite() {
+                return fail(
+                    &format!("{key}.yaw_deg"),
+                    format!("assets.files.yaw_deg must be a finite number, got {}", f.yaw_deg),
+                );
+            }
         }
-        for p in &self.assets.patterns {
-            self.class(&p.class, &format!("assets.patterns entry `{}`", p.pattern))?;
+        for (i, p) in self.assets.patterns.iter().enumerate() {
+            self.class(&p.class, &format!("assets.patterns entry `{}`", p.pattern))
+                .map_err(|e| (format!("assets.patterns[{i}].class"), strip_origin(e)))?;
+        }
+        self.check_totals()
+    }
+
+    /// Upper estimates of what the generator of `kind` makes: instances, triangles, and the
+    /// work of its placement loops; each bounded, naming the keys that drive it.
+    fn check_totals(&self) -> std::result::Result<(), (String, String)> {
+        use limits::*;
+        // Triangles per built-in asset, rounded up from the largest measured in the default
+        // scenes (vehicle ≈ 630, person ≈ 370, rider ≈ 380 + bicycle ≈ 910, pole ≈ 130,
+        // sign ≈ 100 + post, tree ≈ 520).
+        const VEHICLE: f64 = 1000.0;
+        const PERSON: f64 = 600.0;
+        const RIDER_ON_CYCLE: f64 = 2000.0;
+        const POLE: f64 = 250.0;
+        const SIGN: f64 = 250.0;
+        const TREE: f64 = 1000.0;
+        let cells = |x: f64, y: f64| ((x / 50.0).ceil().max(1.0)) * ((y / 50.0).ceil().max(1.0)) * 2.0;
+        let (instances, triangles, keys, work): (f64, f64, &str, Option<(f64, &str)>) = match self.kind {
+            SceneKind::ParkingLot => {
+                let p = &self.parking_lot;
+                let (n, bays) = (p.aisles as f64, p.bays_per_row as f64);
+                let x_len = bays * p.bay_width + 2.0 * p.perimeter_width;
+                let y_len = n * (2.0 * p.bay_depth + p.aisle_width) + 2.0 * p.perimeter_width;
+                let side = x_len.max(y_len) + 2.0 * (p.kerb_width + p.sidewalk_width);
+                let buildings = 4.0 * (side / 8.0 + 2.0);
+                let parked = 2.0 * n * bays;
+                let (vehicles, persons, riders) = (
+                    parked + p.moving_vehicles as f64 + 1.0,
+                    p.pedestrians as f64,
+                    (p.cyclists + p.motorcyclists) as f64,
+                );
+                let (poles, signs, trees) = (p.light_poles as f64, p.signs as f64, p.trees as f64);
+                let instances =
+                    12.0 + 2.0 * n + buildings + vehicles + persons + 2.0 * riders + poles + 2.0 * signs + trees;
+                let actor_tris = vehicles * VEHICLE
+                    + persons * PERSON
+                    + riders * RIDER_ON_CYCLE
+                    + poles * POLE
+                    + signs * SIGN
+                    + trees * TREE;
+                let triangles = cells(440.0, 440.0)
+                    + cells(x_len, y_len)
+                    + 2.0 * n * (bays + 2.0) * 2.0
+                    + buildings * 12.0
+                    + 8.0 * cells(side, 50.0)
+                    + actor_tris;
+                let furniture = (p.light_poles + p.signs + p.trees) as f64;
+                let work = (p.pedestrians as f64 * 2.0 * n * bays).max(furniture * furniture * 50.0);
+                (
+                    instances,
+                    triangles,
+                    "parking_lot.aisles, parking_lot.bays_per_row and the counts in [parking_lot]",
+                    Some((
+                        work,
+                        "parking_lot.pedestrians × parking_lot.aisles × parking_lot.bays_per_row, or (parking_lot.light_poles + parking_lot.signs + parking_lot.trees)²",
+                    )),
+                )
+            }
+            SceneKind::Street => {
+                let s = &self.street;
+                let n = s.lanes_per_direction as f64;
+                let w = n * s.lane_width + s.bike_lane_width + s.parking_lane_width;
+                let len = s.length;
+                let buildings = 2.0 * ((len + 20.0) / 8.0 + 2.0);
+                let parked = if s.parking_lane_width > 0.0 {
+                    2.0 * (len / 6.0 + 1.0)
+                } else {
+                    0.0
+                };
+                let cross = s.crosswalks as f64;
+                let (vehicles, persons, riders) = (
+                    parked + s.moving_vehicles as f64 + 1.0,
+                    s.pedestrians as f64,
+                    (s.cyclists + s.motorcyclists) as f64,
+                );
+                let (poles, signs, trees) = (s.light_poles as f64, s.signs as f64 + 2.0 * cross, s.trees as f64);
+                let instances =
+                    10.0 + cross + buildings + vehicles + persons + 2.0 * riders + poles + 2.0 * signs + trees;
+                let actor_tris = vehicles * VEHICLE
+                    + persons * PERSON
+                    + riders * RIDER_ON_CYCLE
+                    + poles * POLE
+                    + signs * SIGN
+                    + trees * TREE;
+                let dashed_lines = if n <= 1.0 { 1.0 } else { 2.0 * (n - 1.0) };
+                let dashes = dashed_lines * (len / (s.dash_length + s.dash_gap) + 1.0);
+                let solid = (2.0 + 4.0) * (cells(len, 1.0) + cross);
+                let ticks = if s.parking_lane_width > 0.0 {
+                    2.0 * (len / 6.0 + 1.0)
+                } else {
+                    0.0
+                };
+                let zebra = cross * (2.0 * w + 1.0);
+                let ground = cells(len + 240.0, len + 240.0)
+                    + cells(len, 2.0 * w)
+                    + 2.0 * cells(len, s.sidewalk_width)
+                    + 2.0 * cells(len, s.kerb_width);
+                let triangles = ground + 2.0 * (dashes + ticks + zebra) + solid * 2.0 + buildings * 12.0 + actor_tris;
+                let movers = (s.moving_vehicles + s.motorcyclists + s.cyclists) as f64;
+                let steps = (self.duration + 2.0) / 0.25 + 1.0;
+                let furniture = (s.signs + s.light_poles + s.trees) as f64 + 2.0 * cross;
+                let work = (movers * 200.0 * steps * (cross + 2.0)).max(furniture * furniture * 60.0);
+                (
+                    instances,
+                    triangles,
+                    "street.length, street.dash_length, street.dash_gap and the counts in [street]",
+                    Some((
+                        work,
+                        "(street.moving_vehicles + street.motorcyclists + street.cyclists) × duration, or (street.signs + street.light_poles + street.trees)²",
+                    )),
+                )
+            }
+        };
+        let key = match self.kind {
+            SceneKind::ParkingLot => "parking_lot",
+            SceneKind::Street => "street",
+        };
+        if instances > MAX_INSTANCES as f64 {
+            return Err((
+                key.to_string(),
+                format!(
+                    "the scene would have about {instances:.0} instances, more than {MAX_INSTANCES}; reduce {keys}"
+                ),
+            ));
+        }
+        if triangles > MAX_TRIANGLES as f64 {
+            return Err((
+                key.to_string(),
+                format!(
+                    "the scene would have about {triangles:.0} triangles, more than {MAX_TRIANGLES}; reduce {keys}"
+                ),
+            ));
+        }
+        if let Some((work, what)) = work
+            && work > MAX_PLACEMENT_WORK
+        {
+            return Err((
+                key.to_string(),
+                format!(
+                    "placing the scene's objects would take about {work:.1e} steps (at most {MAX_PLACEMENT_WORK:.0e}); reduce {what}"
+                ),
+            ));
         }
         Ok(())
     }
@@ -660,6 +982,152 @@ impl SceneConfig {
             .iter()
             .map(|p| Ok((p.pattern.clone(), self.class(&p.class, "assets.patterns")?)))
             .collect()
+    }
+}
+
+/// One line: where (line, column, key path), then what (toml's Display spans several lines with a
+/// snippet).
+fn toml_error(text: &str, origin: &Path, e: &toml::de::Error) -> SceneError {
+    let at = e.span().map(|s| {
+        let before = &text[..s.start.min(text.len())];
+        let line = before.matches('\n').count() + 1;
+        let col = before.chars().count() - before.rfind('\n').map_or(0, |i| before[..=i].chars().count()) + 1;
+        let key = key_path_at(text, s).map(|k| format!("`{k}`: ")).unwrap_or_default();
+        format!("line {line}, column {col}: {key}")
+    });
+    SceneError::config(origin, format!("{}{}", at.unwrap_or_default(), e.message().trim_end()))
+}
+
+/// Merges `from` into `into` (tables key by key, other values replace), recording the dotted
+/// paths it sets.
+fn merge_tables(into: &mut toml::Table, from: &toml::Table, prefix: &str, set: &mut Vec<String>) {
+    for (k, v) in from {
+        let path = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (into.get_mut(k), v) {
+            (Some(toml::Value::Table(a)), toml::Value::Table(b)) => merge_tables(a, b, &path, set),
+            _ => {
+                into.insert(k.clone(), v.clone());
+                set.push(path);
+            }
+        }
+    }
+}
+
+/// The dotted key path (`street.length`, `assets.files[0].class`) of the innermost key or value
+/// of a TOML text whose span holds `at`.
+pub(crate) fn key_path_at(text: &str, at: std::ops::Range<usize>) -> Option<String> {
+    fn inside(outer: &std::ops::Range<usize>, at: &std::ops::Range<usize>) -> bool {
+        outer.start <= at.start && at.end <= outer.end.max(outer.start + 1)
+    }
+    fn walk(v: &toml::Spanned<toml::de::DeValue>, path: String, at: &std::ops::Range<usize>) -> Option<String> {
+        match v.get_ref() {
+            toml::de::DeValue::Table(t) => {
+                for (k, x) in t.iter() {
+                    let p = if path.is_empty() {
+                        k.get_ref().to_string()
+                    } else {
+                        format!("{path}.{}", k.get_ref())
+                    };
+                    if inside(&k.span(), at) {
+                        return Some(p);
+                    }
+                    if let Some(found) = walk(x, p, at) {
+                        return Some(found);
+                    }
+                }
+            }
+            toml::de::DeValue::Array(items) => {
+                for (i, x) in items.iter().enumerate() {
+                    if let Some(found) = walk(x, format!("{path}[{i}]"), at) {
+                        return Some(found);
+                    }
+                }
+            }
+            _ => {}
+        }
+        (!path.is_empty() && inside(&v.span(), at)).then_some(path)
+    }
+    let (table, _) = toml::de::DeTable::parse_recoverable(text);
+    let span = table.span();
+    let root = toml::Spanned::new(span, toml::de::DeValue::Table(table.into_inner()));
+    walk(&root, String::new(), &at)
+}
+
+/// The line (1-based) of a dotted key in a TOML text, if it is written there.
+fn key_line(text: &str, key: &str) -> Option<usize> {
+    let (table, _) = toml::de::DeTable::parse_recoverable(text);
+    let mut t = table.get_ref();
+    let mut span = None;
+    let parts: Vec<&str> = key.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let (name, indexed) = match part.split_once('[') {
+            Some((name, _)) => (name, true),
+            None => (*part, false),
+        };
+        let (k, v) = t.get_key_value(name)?;
+        span = Some(k.span());
+        if indexed {
+            break;
+        }
+        match v.get_ref() {
+            toml::de::DeValue::Table(inner) if i + 1 < parts.len() => t = inner,
+            _ => break,
+        }
+    }
+    span.map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+}
+
+/// The bounds that [`SceneConfig::validate`] applies, generous for real scenes (the defaults
+/// are far inside them) and tight enough that no config can exhaust memory or take minutes to
+/// refuse. `docs/scenes.md` lists them.
+pub mod limits {
+    /// `duration`, `parking_lot.ego_hold` (s).
+    pub const MAX_DURATION: f64 = 3600.0;
+    /// Every `ego.*` size (m).
+    pub const MAX_EGO_SIZE: f64 = 50.0;
+    /// Both ends of every `actors.*` range (m or m/s).
+    pub const MAX_ACTOR_SIZE: f64 = 100.0;
+    /// Every width, depth, height, length of a marking and gap in `[parking_lot]` and `[street]`
+    /// except `street.length` (m).
+    pub const MAX_WIDTH: f64 = 1000.0;
+    /// `street.length` (m).
+    pub const MAX_STREET_LENGTH: f64 = 10_000.0;
+    /// Every ego speed (m/s) and acceleration or deceleration (m/s²), `street.vehicle_speed`.
+    pub const MAX_SPEED: f64 = 100.0;
+    pub const MAX_AISLES: u32 = 100;
+    pub const MAX_BAYS_PER_ROW: u32 = 1000;
+    pub const MAX_LANES: u32 = 16;
+    pub const MAX_STOREYS: u32 = 200;
+    /// Each of pedestrians, cyclists, motorcyclists, moving_vehicles, light_poles, signs, trees.
+    pub const MAX_COUNT: u32 = 10_000;
+    pub const MAX_CROSSWALKS: u32 = 100;
+    /// Entries of every colour list and of `actors.vehicle_styles`.
+    pub const MAX_COLOURS: usize = 10_000;
+    /// `assets.files[].scale`.
+    pub const MAX_ASSET_SCALE: f64 = 1.0e4;
+    /// Instance ids are u16 and 0 means "none".
+    pub const MAX_INSTANCES: u32 = 65_535;
+    /// Estimated triangles of the whole scene.
+    pub const MAX_TRIANGLES: u64 = 10_000_000;
+    /// Estimated steps of the generators' placement searches.
+    pub const MAX_PLACEMENT_WORK: f64 = 1.0e8;
+}
+
+/// An error's message without the file name in front (the caller names the file itself).
+fn strip_origin(e: SceneError) -> String {
+    match e {
+        SceneError::UnknownClass { name, context, .. } => {
+            let known: Vec<&str> = SemanticClass::ALL.iter().map(|c| c.name()).collect();
+            format!(
+                "unknown semantic class `{name}` ({context}); known classes: {}",
+                known.join(", ")
+            )
+        }
+        other => other.to_string(),
     }
 }
 

@@ -48,6 +48,11 @@ pub enum SceneError {
     #[error("{}: glTF export failed: {message}", .path.display())]
     Export { path: PathBuf, message: String },
 
+    /// An imported asset that parses but cannot become a valid scene (e.g. vertex data that
+    /// overflows once the file's own transforms are applied).
+    #[error("{}: invalid asset: {message}", .path.display())]
+    Asset { path: PathBuf, message: String },
+
     #[error("invalid scene: {0}")]
     InvalidScene(String),
 }
@@ -79,6 +84,12 @@ impl SceneError {
             message: message.into(),
         }
     }
+    pub(crate) fn asset(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+        SceneError::Asset {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
     pub(crate) fn texture(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
         SceneError::Texture {
             path: path.into(),
@@ -88,13 +99,14 @@ impl SceneError {
 }
 
 /// Third-party parsers are not guaranteed panic-free on hostile input; a panic there must still
-/// reach the caller as an error naming the file, not abort a dataset run.
+/// reach the caller as an error naming the file, not abort a dataset run. The panic is caught
+/// silently: no message or backtrace is printed for it (see [`quietly`]).
 pub(crate) fn catch_panic<T>(
     path: &std::path::Path,
     make: impl FnOnce(PathBuf, String) -> SceneError,
     f: impl FnOnce() -> Result<T>,
 ) -> Result<T> {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+    match quietly(f) {
         Ok(r) => r,
         Err(payload) => {
             let msg = payload
@@ -105,4 +117,34 @@ pub(crate) fn catch_panic<T>(
             Err(make(path.to_path_buf(), format!("malformed file ({msg})")))
         }
     }
+}
+
+thread_local! {
+    /// How many [`quietly`] calls are active on this thread.
+    static QUIET: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+}
+
+/// Runs `f` under `catch_unwind` with panic output silenced on this thread: a process-wide panic
+/// hook, installed once, says nothing while the thread is inside `quietly` and otherwise hands the
+/// panic to the hook that was there before (so panics elsewhere print as usual).
+pub(crate) fn quietly<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
+    static INSTALL: std::sync::Once = std::sync::Once::new();
+    INSTALL.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            let quiet = QUIET.try_with(|q| q.get() > 0).unwrap_or(false);
+            if !quiet {
+                previous(info);
+            }
+        }));
+    });
+    struct Guard;
+    impl Drop for Guard {
+        fn drop(&mut self) {
+            let _ = QUIET.try_with(|q| q.set(q.get().saturating_sub(1)));
+        }
+    }
+    QUIET.with(|q| q.set(q.get() + 1));
+    let _guard = Guard;
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
 }

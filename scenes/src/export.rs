@@ -87,9 +87,87 @@ fn f32_bytes(v: &[[f32; 3]]) -> Vec<u8> {
     v.iter().flatten().flat_map(|x| x.to_le_bytes()).collect()
 }
 
-/// Builds the .glb bytes of the scene at time t.
+/// The largest |t| (seconds) a scene is exported at: about 11.6 days, far beyond any sequence,
+/// and small enough that every motion's pose stays finite (and meaningful) in f32.
+pub const MAX_EXPORT_TIME: f64 = 1.0e6;
+
+fn finite32(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite() && (*x as f32).is_finite())
+}
+
+/// Every number the exporter is about to write, checked before anything is built: glTF has no
+/// NaN or infinity (they would be written as `null`, which no reader accepts).
+fn check_numbers(scene: &Scene, t: f64) -> std::result::Result<(), String> {
+    if !t.is_finite() || t.abs() > MAX_EXPORT_TIME {
+        return Err(format!("time {t} s is not a finite number within ±{MAX_EXPORT_TIME} s"));
+    }
+    for (i, m) in scene.materials.iter().enumerate() {
+        if !m.base_color.iter().all(|c| c.is_finite()) {
+            return Err(format!("material {i}: base colour {:?} is not finite", m.base_color));
+        }
+    }
+    for inst in &scene.instances {
+        let pose = inst.motion.pose_at(t);
+        let q = pose.rotation;
+        let tr = pose.translation;
+        if !finite32(&[q.x, q.y, q.z, q.w]) || !finite32(&tr.to_array()) {
+            return Err(format!(
+                "instance {} `{}`: its pose at t = {t} s is not finite (rotation {:?}, translation {:?})",
+                inst.id,
+                inst.name,
+                [q.x, q.y, q.z, q.w],
+                tr.to_array()
+            ));
+        }
+    }
+    let l = &scene.lighting;
+    let sun = l.sun_direction;
+    if !finite32(&sun.to_array())
+        || ![l.sun_color, l.sky_color, l.ambient]
+            .iter()
+            .flatten()
+            .all(|c| c.is_finite())
+    {
+        return Err("the lighting (sun direction or colours) is not finite".into());
+    }
+    Ok(())
+}
+
+/// The first `null` in the glTF JSON, by its path: the serialiser's stand-in for NaN and
+/// infinity, which must never reach a file.
+fn find_null(v: &serde_json::Value, at: &mut String) -> bool {
+    match v {
+        serde_json::Value::Null => true,
+        serde_json::Value::Array(items) => items.iter().enumerate().any(|(i, x)| {
+            let len = at.len();
+            at.push_str(&format!("[{i}]"));
+            let found = find_null(x, at);
+            if !found {
+                at.truncate(len);
+            }
+            found
+        }),
+        serde_json::Value::Object(map) => map.iter().any(|(k, x)| {
+            let len = at.len();
+            if !at.is_empty() {
+                at.push('.');
+            }
+            at.push_str(k);
+            let found = find_null(x, at);
+            if !found {
+                at.truncate(len);
+            }
+            found
+        }),
+        _ => false,
+    }
+}
+
+/// Builds the .glb bytes of the scene at time t. Refuses (naming what) a time beyond
+/// ±[`MAX_EXPORT_TIME`] and any number that would not be finite in the file.
 pub fn export_glb_bytes(scene: &Scene, t: f64) -> std::result::Result<Vec<u8>, String> {
     scene.validate().map_err(|e| e.to_string())?;
+    check_numbers(scene, t)?;
     let mut root = json::Root::default();
     root.asset.generator = Some(format!("svdist-scenes {}", env!("CARGO_PKG_VERSION")));
     let mut bin = Bin { data: Vec::new() };
@@ -298,6 +376,11 @@ pub fn export_glb_bytes(scene: &Scene, t: f64) -> std::result::Result<Vec<u8>, S
         uri: None,
     });
     let json_text = json::serialize::to_string(&root).map_err(|e| e.to_string())?;
+    let value: serde_json::Value = serde_json::from_str(&json_text).map_err(|e| e.to_string())?;
+    let mut at = String::new();
+    if find_null(&value, &mut at) {
+        return Err(format!("`{at}` would not be a finite number"));
+    }
     let glb = gltf::binary::Glb {
         header: gltf::binary::Header {
             magic: *b"glTF",

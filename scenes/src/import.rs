@@ -199,6 +199,25 @@ pub(crate) fn asset_to_scene(asset: ImportedAsset) -> Result<Scene> {
             ));
         }
     }
+    for p in &asset.parts {
+        p.mesh
+            .validate()
+            .map_err(|e| SceneError::asset(&asset.source, format!("part `{}`: {e}", p.name)))?;
+        if !p.pose.rotation.is_finite() || !p.pose.translation.is_finite() || !p.pose.translation.as_vec3().is_finite()
+        {
+            return Err(SceneError::asset(
+                &asset.source,
+                format!("part `{}`: its node's pose is not finite", p.name),
+            ));
+        }
+        if let Some(v) = p.base_color.iter().find(|v| !(0.0..=1.0).contains(*v)) {
+            return Err(SceneError::asset(
+                &asset.source,
+                format!("part `{}`: base colour component {v} is not in [0, 1]", p.name),
+            ));
+        }
+    }
+    let source = asset.source.clone();
     let mut next = used.iter().copied().max().unwrap_or(0) as u32 + 1;
     for p in asset.parts {
         let texture = match p.texture {
@@ -237,6 +256,8 @@ pub(crate) fn asset_to_scene(asset: ImportedAsset) -> Result<Scene> {
             };
         }
     }
-    scene.validate()?;
+    scene
+        .validate()
+        .map_err(|e| SceneError::asset(&source, e.to_string()))?;
     Ok(scene)
 }

@@ -54,23 +54,9 @@ fn base_dir(path: &Path) -> PathBuf {
     path.parent().map(Path::to_path_buf).unwrap_or_default()
 }
 
-fn percent_decode(s: &str) -> String {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%'
-            && i + 2 < b.len()
-            && let Ok(v) = u8::from_str_radix(&s[i + 1..i + 3], 16)
-        {
-            out.push(v);
-            i += 3;
-            continue;
-        }
-        out.push(b[i]);
-        i += 1;
-    }
-    String::from_utf8_lossy(&out).into_owned()
+/// Decodes `%XX` escapes on bytes (an escape that is not two hex digits stays as it is).
+fn percent_decode(s: &str) -> Vec<u8> {
+    percent_encoding::percent_decode_str(s).collect()
 }
 
 /// Decodes a `data:` URI's payload (base64 or percent-encoded).
@@ -80,7 +66,7 @@ fn data_uri(uri: &str) -> Option<Vec<u8>> {
     if meta.ends_with(";base64") {
         base64_decode(payload)
     } else {
-        Some(percent_decode(payload).into_bytes())
+        Some(percent_decode(payload))
     }
 }
 
@@ -120,7 +106,13 @@ fn load_uri(uri: &str, base: &Path, what: &str, gltf_path: &Path) -> Result<(Vec
             format!("{what}: only relative file URIs and data URIs are supported, got `{uri}`"),
         ));
     }
-    let file = base.join(percent_decode(uri));
+    let name = String::from_utf8(percent_decode(uri)).map_err(|_| {
+        SceneError::gltf(
+            gltf_path,
+            format!("{what}: URI `{uri}` is not valid UTF-8 once its %-escapes are decoded"),
+        )
+    })?;
+    let file = base.join(name);
     let data = read_file(&file)?;
     Ok((data, file))
 }
@@ -140,8 +132,82 @@ struct Ctx<'a> {
     parts: Vec<ImportedPart>,
 }
 
+/// Most elements one accessor may have, and all the accessors that primitives use together: far
+/// beyond any asset worth rendering, and a bound on what a hostile file can make us allocate.
+pub const MAX_ACCESSOR_COUNT: u64 = 1 << 24;
+pub const MAX_TOTAL_ACCESSOR_COUNT: u64 = 1 << 26;
+
+/// Checks what the gltf crate's own validation would index without checking (a POSITION accessor
+/// out of range panics there) and bounds the element counts that reading would allocate.
+fn check_references(root: &gltf::json::Root, path: &Path) -> Result<()> {
+    let n = root.accessors.len();
+    for (i, a) in root.accessors.iter().enumerate() {
+        if a.count.0 > MAX_ACCESSOR_COUNT {
+            return Err(SceneError::gltf(
+                path,
+                format!(
+                    "accessors[{i}].count is {}; at most {MAX_ACCESSOR_COUNT} elements per accessor are supported",
+                    a.count.0
+                ),
+            ));
+        }
+    }
+    let mut total = 0u64;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (k, prim) in mesh.primitives.iter().enumerate() {
+            let mut used: Vec<(String, usize)> = prim
+                .attributes
+                .iter()
+                .map(|(sem, idx)| {
+                    let name = match sem {
+                        gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                        gltf::json::validation::Checked::Invalid => "?".to_string(),
+                    };
+                    (format!("attributes[\"{name}\"]"), idx.value())
+                })
+                .collect();
+            if let Some(i) = prim.indices {
+                used.push(("indices".into(), i.value()));
+            }
+            for (t, target) in prim.targets.iter().flatten().enumerate() {
+                for (name, idx) in [
+                    ("POSITION", target.positions),
+                    ("NORMAL", target.normals),
+                    ("TANGENT", target.tangents),
+                ] {
+                    if let Some(idx) = idx {
+                        used.push((format!("targets[{t}].{name}"), idx.value()));
+                    }
+                }
+            }
+            for (what, idx) in used {
+                let Some(a) = root.accessors.get(idx) else {
+                    return Err(SceneError::gltf(
+                        path,
+                        format!("meshes[{m}].primitives[{k}].{what}: accessor {idx} does not exist ({n} accessors)"),
+                    ));
+                };
+                total = total.saturating_add(a.count.0);
+            }
+        }
+    }
+    if total > MAX_TOTAL_ACCESSOR_COUNT {
+        return Err(SceneError::gltf(
+            path,
+            format!("the primitives use {total} accessor elements; at most {MAX_TOTAL_ACCESSOR_COUNT} are supported"),
+        ));
+    }
+    Ok(())
+}
+
 fn import_bytes(bytes: &[u8], path: &Path, options: &ImportOptions) -> Result<ImportedAsset> {
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| SceneError::gltf(path, e.to_string()))?;
+    let raw = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| SceneError::gltf(path, e.to_string()))?;
+    check_references(raw.document.as_json(), path)?;
+    let gltf = gltf::Gltf {
+        document: gltf::Document::from_json(raw.document.into_json())
+            .map_err(|e| SceneError::gltf(path, e.to_string()))?,
+        blob: raw.blob,
+    };
     let base = base_dir(path);
     let mut blob = gltf.blob.clone();
     let mut buffers = Vec::new();
@@ -294,7 +360,7 @@ fn walk(
     let local = node.transform().matrix();
     let local = DMat4::from_cols_array_2d(&local.map(|c| c.map(f64::from)));
     let world = parent * local;
-    if !world.is_finite() {
+    if !world.is_finite() || !world.as_mat4().is_finite() {
         return Err(SceneError::gltf(
             ctx.path,
             format!("node {} has a non-finite transform", node.index()),
@@ -311,13 +377,22 @@ fn walk(
         let prims: Vec<_> = mesh.primitives().collect();
         let multi = prims.len() > 1;
         for (k, prim) in prims.into_iter().enumerate() {
-            let Some(mut m) = read_primitive(ctx, &prim, &mesh_name, k)? else {
+            let Some(mut m) = read_primitive(ctx, &prim, mesh.index(), &mesh_name, k)? else {
                 continue;
             };
             let material = prim.material();
             let pbr = material.pbr_metallic_roughness();
             let base_color = pbr.base_color_factor();
             let mat_name = material.name().unwrap_or("").to_string();
+            if let Some(v) = base_color.iter().find(|v| !(0.0..=1.0).contains(*v)) {
+                return Err(SceneError::gltf(
+                    ctx.path,
+                    format!(
+                        "material {} `{mat_name}`: pbrMetallicRoughness.baseColorFactor {base_color:?} has {v}; components must be finite and in [0, 1]",
+                        material.index().map_or("(default)".to_string(), |i| i.to_string()),
+                    ),
+                ));
+            }
             let texture = match pbr.base_color_texture() {
                 Some(info) => {
                     let img = info.texture().source().index();
@@ -332,6 +407,16 @@ fn walk(
                 })
                 .unwrap_or(ctx.options.default_class);
             let pose = finish_part(&mut m, world);
+            m.validate().map_err(|e| {
+                SceneError::gltf(
+                    ctx.path,
+                    format!(
+                        "mesh {} `{mesh_name}` primitive {k} under node {} `{node_name}`: {e} once the node's transform is applied",
+                        mesh.index(),
+                        node.index()
+                    ),
+                )
+            })?;
             ctx.parts.push(ImportedPart {
                 name: if multi {
                     format!("{node_name}#{k}")
@@ -370,14 +455,20 @@ fn texture_index(ctx: &mut Ctx, image: usize) -> Result<usize> {
     Ok(i)
 }
 
-fn read_primitive(ctx: &Ctx, prim: &gltf::Primitive, mesh_name: &str, k: usize) -> Result<Option<Mesh>> {
+fn read_primitive(
+    ctx: &Ctx,
+    prim: &gltf::Primitive,
+    mesh_index: usize,
+    mesh_name: &str,
+    k: usize,
+) -> Result<Option<Mesh>> {
     use gltf::mesh::Mode;
     let mode = prim.mode();
     if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
         // Points and lines have no surface to render.
         return Ok(None);
     }
-    let what = format!("mesh `{mesh_name}` primitive {k}");
+    let what = format!("mesh {mesh_index} `{mesh_name}` primitive {k}");
     let buffers = &ctx.buffers;
     let reader = prim.reader(|b| buffers.get(b.index()).map(|v| v.as_slice()));
     let positions: Vec<[f32; 3]> = reader

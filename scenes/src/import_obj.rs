@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DMat4;
 
-use crate::error::{Result, SceneError, catch_panic};
+use crate::error::{Result, SceneError, catch_panic, quietly};
 use crate::import::{
     ImportOptions, ImportedAsset, ImportedPart, decode_texture, fill_missing, finish_part, read_file, y_up_to_z_up,
 };
@@ -21,6 +21,51 @@ pub fn import_obj(path: &Path, options: &ImportOptions) -> Result<ImportedAsset>
         |p, m| SceneError::Obj { path: p, message: m },
         || import_bytes(&bytes, path, options),
     )
+}
+
+/// Every number of a material must be finite; the ones svdist uses must be in range: the diffuse
+/// colour `Kd` and the dissolve `d` (alpha) in [0, 1]. The error names the .mtl file, the material
+/// and the key.
+fn check_material(m: &tobj::Material, file: &Path) -> Result<()> {
+    let bad = |key: &str, problem: String| {
+        Err(SceneError::obj(
+            file,
+            format!("MTL material `{}`: `{key}` {problem}", m.name),
+        ))
+    };
+    let unit = |key: &str, v: &[f32]| -> Result<()> {
+        if v.iter().all(|x| (0.0..=1.0).contains(x)) {
+            Ok(())
+        } else {
+            bad(key, format!("is {v:?}; it must be finite and in [0, 1]"))
+        }
+    };
+    let finite = |key: &str, v: &[f32]| -> Result<()> {
+        if v.iter().all(|x| x.is_finite()) {
+            Ok(())
+        } else {
+            bad(key, format!("is {v:?}; it must be finite"))
+        }
+    };
+    if let Some(v) = m.diffuse {
+        unit("Kd", &v)?;
+    }
+    if let Some(v) = m.dissolve {
+        unit("d", &[v])?;
+    }
+    if let Some(v) = m.ambient {
+        finite("Ka", &v)?;
+    }
+    if let Some(v) = m.specular {
+        finite("Ks", &v)?;
+    }
+    if let Some(v) = m.shininess {
+        finite("Ns", &[v])?;
+    }
+    if let Some(v) = m.optical_density {
+        finite("Ni", &[v])?;
+    }
+    Ok(())
 }
 
 fn import_bytes(bytes: &[u8], path: &Path, options: &ImportOptions) -> Result<ImportedAsset> {
@@ -41,8 +86,20 @@ fn import_bytes(bytes: &[u8], path: &Path, options: &ImportOptions) -> Result<Im
                 mtl_dirs
                     .borrow_mut()
                     .push(file.parent().map(Path::to_path_buf).unwrap_or_default());
-                tobj::load_mtl_buf(&mut BufReader::new(data.as_slice())).inspect_err(|&e| {
-                    *mtl_error.borrow_mut() = Some(SceneError::obj(&file, format!("MTL: {e}")));
+                // tobj panics on some malformed lines (`Kd 1 1`); name the .mtl, not the .obj.
+                let loaded = quietly(|| tobj::load_mtl_buf(&mut BufReader::new(data.as_slice())))
+                    .unwrap_or(Err(tobj::LoadError::MaterialParseError));
+                let checked = loaded
+                    .map_err(|e| SceneError::obj(&file, format!("MTL: {e}")))
+                    .and_then(|r| {
+                        for m in &r.0 {
+                            check_material(m, &file)?;
+                        }
+                        Ok(r)
+                    });
+                checked.map_err(|e| {
+                    *mtl_error.borrow_mut() = Some(e);
+                    tobj::LoadError::MaterialParseError
                 })
             }
             Err(e) => {

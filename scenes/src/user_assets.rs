@@ -101,6 +101,18 @@ impl UserAssets {
                 };
                 let mut asset = import_asset(&path, &options)?;
                 let size = normalise(&mut asset, f.scale as f32, f.yaw_deg as f32);
+                for p in &asset.parts {
+                    p.mesh.validate().map_err(|e| SceneError::Asset {
+                        path: path.clone(),
+                        message: format!(
+                            "part `{}`: {e} once scaled by {} and turned by {}° (assets.files entry `{}`)",
+                            p.name,
+                            f.scale,
+                            f.yaw_deg,
+                            f.path.display()
+                        ),
+                    })?;
+                }
                 let name = path
                     .file_name()
                     .map(|n| n.to_string_lossy().into_owned())

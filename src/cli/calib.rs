@@ -37,6 +37,11 @@ fn numbers<const N: usize>(text: &str, flag: &str) -> Result<[f64; N]> {
     Ok(out)
 }
 
+/// The camera's own centre (−0.0 included): no ray passes through it in any direction.
+fn is_origin(p: [f64; 3]) -> bool {
+    p.iter().all(|&x| x == 0.0)
+}
+
 pub fn run(args: &CalibArgs) -> Result<()> {
     let cal = Calibration::load(&args.file)?;
     let cam = &cal.camera;
@@ -46,7 +51,11 @@ pub fn run(args: &CalibArgs) -> Result<()> {
     let projected = match &args.project {
         Some(text) => {
             let p = numbers::<3>(text, "project")?;
-            Some((p, cam.project(DVec3::from(p))))
+            let v = DVec3::from(p);
+            // Only the direction matters; scale points whose length overflows f64 (1e300, …).
+            let scale = v.abs().max_element();
+            let v = if v.length().is_finite() { v } else { v / scale };
+            Some((p, cam.project(v)))
         }
         None => None,
     };
@@ -75,6 +84,13 @@ pub fn run(args: &CalibArgs) -> Result<()> {
         });
         if let Some((p, px)) = projected {
             out["project"] = json!({ "point": p, "pixel": px.map(|px| [px.x, px.y]), "in_image": px.is_some_and(|px| cam.in_image(px)) });
+            if px.is_none() {
+                out["project"]["why_no_pixel"] = json!(if is_origin(p) {
+                    "the point is the optical centre: it has no direction"
+                } else {
+                    "beyond theta_max"
+                });
+            }
         }
         if let Some((px, ray)) = unprojected {
             out["unproject"] = json!({ "pixel": px, "ray": ray.map(|r| [r.x, r.y, r.z]) });
@@ -120,6 +136,10 @@ pub fn run(args: &CalibArgs) -> Result<()> {
                 px.x,
                 px.y,
                 if cam.in_image(px) { "" } else { "  (outside the image)" }
+            ),
+            None if is_origin(p) => println!(
+                "  project ({}, {}, {}) → the optical centre itself: a point there has no direction, so no pixel",
+                p[0], p[1], p[2]
             ),
             None => println!("  project ({}, {}, {}) → beyond θ_max: no pixel", p[0], p[1], p[2]),
         }

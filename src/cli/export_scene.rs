@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use svdist_scenes::export::MAX_EXPORT_TIME;
 use svdist_scenes::{SceneConfig, SceneKind, SemanticClass, export_glb, generate};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -23,7 +24,7 @@ pub struct ExportSceneArgs {
     /// Seed of the procedural generator.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Time in seconds at which instances are posed.
+    /// Time in seconds at which instances are posed (|t| ≤ 1e6 s).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub time: f64,
     /// Output .glb file (written to a temporary file, then renamed).
@@ -32,8 +33,11 @@ pub struct ExportSceneArgs {
 }
 
 pub fn run(args: &ExportSceneArgs) -> Result<()> {
-    if !args.time.is_finite() {
-        anyhow::bail!("--time must be a finite number of seconds");
+    if !args.time.is_finite() || args.time.abs() > MAX_EXPORT_TIME {
+        anyhow::bail!(
+            "--time: {} is not a finite number of seconds within ±{MAX_EXPORT_TIME} s",
+            args.time
+        );
     }
     let config = match &args.config {
         Some(path) => SceneConfig::from_file(path)?,

@@ -12,14 +12,15 @@ use crate::data::{Item, ItemOptions, batch, load_items_with};
 use crate::error::TrainError;
 use crate::metrics::{DistanceMetrics, FISHEYE_CAP, IouAccumulator, MetricAccumulator, PINHOLE_CAP};
 use crate::model::DistanceNet;
-use crate::training::{TrainConfig, latest_checkpoint, load_weights, run_config};
+use crate::training::{TrainConfig, checkpoint_model, intact_checkpoint, run_config};
 
-/// A run's newest weights, on `device`, ready for inference.
+/// A run's newest intact weights, on `device`, ready for inference: the checkpoint's files are
+/// checked against their SHA-256 first, and a damaged checkpoint gives way to the previous one
+/// ([`intact_checkpoint`]).
 pub fn load_model(run: &Path, device: &Device) -> Result<(TrainConfig, DistanceNet), TrainError> {
     let (_, config) = run_config(run)?;
-    let (_, dir) = latest_checkpoint(run)?;
-    let mut model = config.model.init(device);
-    load_weights(&mut model, &dir.join("model.safetensors"))?;
+    let checkpoint = intact_checkpoint(run)?;
+    let model = checkpoint_model(&checkpoint, &config.model, device)?;
     Ok((config, model.valid()))
 }
 

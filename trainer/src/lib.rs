@@ -3,6 +3,7 @@
 //! datasets and takes samples from any [`svdist_datasets::SampleSource`]; it never renders.
 
 pub mod camera_input;
+pub mod checkpoint;
 pub mod data;
 pub mod decoder;
 pub mod dynamic_mask;

@@ -20,6 +20,10 @@ pub const SIZE_MULTIPLE: u32 = 32;
 /// D = m·σ + n, bounded to [MIN_DISTANCE, MAX_DISTANCE] metres (the paper's implementation details).
 pub const MIN_DISTANCE: f32 = 0.1;
 pub const MAX_DISTANCE: f32 = 100.0;
+/// Bounds on a model config: far beyond any sensible network (ResNet-18 is base 64, blocks 2).
+pub const MAX_BASE_CHANNELS: usize = 1024;
+pub const MAX_BLOCKS: usize = 64;
+pub const MAX_SAN_KERNEL: usize = 31;
 /// WoodScape's semantic classes (DESIGN.md: 0 void … 9 traffic_sign).
 pub const CLASSES: usize = 10;
 /// A fixed offset on the output logit, so that an untrained network starts near 5 m (σ ≈ 0.047)
@@ -156,23 +160,38 @@ impl ModelConfig {
     }
 
     /// Problems with the configuration, in words.
+    /// Refuses a model that cannot be built, or one absurdly large, naming the key.
     pub fn check(&self) -> Result<(), String> {
-        if self.base_channels == 0 || self.blocks.contains(&0) {
-            return Err("model.base_channels and every model.blocks entry must be positive".into());
+        if self.base_channels == 0 || self.base_channels > MAX_BASE_CHANNELS {
+            return Err(format!(
+                "`model.base_channels` = {}: must be between 1 and {MAX_BASE_CHANNELS}",
+                self.base_channels
+            ));
+        }
+        if let Some(b) = self.blocks.iter().find(|b| **b == 0 || **b > MAX_BLOCKS) {
+            return Err(format!(
+                "`model.blocks` = {:?}: every entry must be between 1 and {MAX_BLOCKS} (got {b})",
+                self.blocks
+            ));
         }
         if self.guidance && !self.semantic {
-            return Err("model.guidance needs model.semantic (the guide is the semantic decoder)".into());
+            return Err(
+                "`model.guidance` = true needs `model.semantic` = true (the guide is the semantic decoder)".into(),
+            );
         }
-        if self.encoder == EncoderKind::San
-            && (self.san_kernel.is_multiple_of(2)
-                || self.san_share == 0
-                || !self.base_channels.is_multiple_of(self.san_share))
-        {
-            return Err(format!(
-                "model.san_kernel must be odd and model.san_share must divide model.base_channels \
-                 (got kernel {}, share {}, base {})",
-                self.san_kernel, self.san_share, self.base_channels
-            ));
+        if self.encoder == EncoderKind::San {
+            if self.san_kernel.is_multiple_of(2) || self.san_kernel > MAX_SAN_KERNEL {
+                return Err(format!(
+                    "`model.san_kernel` = {}: must be odd and at most {MAX_SAN_KERNEL}",
+                    self.san_kernel
+                ));
+            }
+            if self.san_share == 0 || !self.base_channels.is_multiple_of(self.san_share) {
+                return Err(format!(
+                    "`model.san_share` = {}: must divide `model.base_channels` ({})",
+                    self.san_share, self.base_channels
+                ));
+            }
         }
         Ok(())
     }

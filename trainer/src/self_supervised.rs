@@ -92,24 +92,40 @@ impl Default for SelfSupervisedConfig {
 }
 
 impl SelfSupervisedConfig {
+    /// Refuses values the objective cannot use, naming the key.
     pub fn check(&self) -> Result<(), String> {
-        let fraction = |x: f64| (0.0..=1.0).contains(&x);
-        if !fraction(self.tau) || !fraction(self.dynamic_mask_fraction) {
-            return Err("self_supervised.tau and .dynamic_mask_fraction must lie within [0, 1]".into());
+        for (key, v) in [("tau", self.tau), ("dynamic_mask_fraction", self.dynamic_mask_fraction)] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("`self_supervised.{key}` = {v}: must lie within [0, 1]"));
+            }
         }
-        if !(self.robust_scale.is_finite() && self.robust_scale > 0.0) || self.robust_alpha.is_nan() {
-            return Err("self_supervised.robust_scale must be positive and robust_alpha a number".into());
+        if !(self.robust_scale.is_finite() && self.robust_scale > 0.0) {
+            return Err(format!(
+                "`self_supervised.robust_scale` = {}: must be a positive number",
+                self.robust_scale
+            ));
         }
-        if [self.smoothness, self.distance_consistency, self.supervised_weight]
-            .iter()
-            .any(|w| !(w.is_finite() && *w >= 0.0))
-        {
-            return Err(
-                "self_supervised weights (smoothness, distance_consistency, supervised_weight) must be ≥ 0".into(),
-            );
+        if self.robust_alpha.is_nan() {
+            return Err(format!(
+                "`self_supervised.robust_alpha` = {}: must be a number (±∞ allowed)",
+                self.robust_alpha
+            ));
         }
-        if self.pose_base_channels == 0 {
-            return Err("self_supervised.pose_base_channels must be positive".into());
+        for (key, w) in [
+            ("smoothness", self.smoothness),
+            ("distance_consistency", self.distance_consistency),
+            ("supervised_weight", self.supervised_weight),
+        ] {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(format!("`self_supervised.{key}` = {w}: must be a number ≥ 0"));
+            }
+        }
+        if self.pose_base_channels == 0 || self.pose_base_channels > crate::model::MAX_BASE_CHANNELS {
+            return Err(format!(
+                "`self_supervised.pose_base_channels` = {}: must be between 1 and {}",
+                self.pose_base_channels,
+                crate::model::MAX_BASE_CHANNELS
+            ));
         }
         Ok(())
     }

@@ -18,9 +18,13 @@ use serde::{Deserialize, Serialize};
 use svdist_camera::write_atomic;
 use svdist_datasets::{Dataset, DiskSource, Filter, LoadOptions, SampleSource, Split};
 
+use crate::checkpoint::{
+    Checkpoint, MODEL_RECORD, MODEL_SAFETENSORS, OPTIMIZER_RECORD, POSE_SAFETENSORS, SequentialIds, canonical_pack,
+    canonical_safetensors, decode, newest_intact, remove_stale_temporaries, verify_file, write_checkpoint,
+};
 use crate::data::{Item, batch, check_size};
 use crate::error::TrainError;
-use crate::model::{DistanceNet, ModelConfig};
+use crate::model::{DistanceNet, ModelConfig, SIZE_MULTIPLE};
 use crate::self_supervised::{Mode, SelfSupervisedConfig, StepContext, Trainable, step_loss};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -64,23 +68,88 @@ impl Default for TrainConfig {
     }
 }
 
+/// Bounds on a training config's numbers: far beyond any sensible run, and small enough that
+/// nothing overflows or asks for absurd memory.
+pub const MAX_STEPS: usize = 100_000_000;
+pub const MAX_BATCH_SIZE: usize = 4096;
+/// The network's input size, per side.
+pub const MAX_SIZE: u32 = 8192;
+/// Pixels in one batch (batch_size × width × height).
+pub const MAX_BATCH_PIXELS: u64 = 1 << 27;
+
 impl TrainConfig {
+    /// Refuses a config that cannot train, naming the key at fault.
     pub fn validate(&self) -> Result<(), TrainError> {
-        check_size(self.width, self.height)?;
-        let bad = |m: String| Err(TrainError::Config(m));
-        if self.steps == 0 || self.batch_size == 0 || self.checkpoint_every == 0 || self.log_every == 0 {
-            return bad("steps, batch_size, checkpoint_every and log_every must be positive".into());
+        self.check().map_err(TrainError::Config)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let count = |key: &str, v: usize, max: usize| {
+            if v == 0 || v > max {
+                Err(format!("`{key}` = {v}: must be between 1 and {max}"))
+            } else {
+                Ok(())
+            }
+        };
+        count("steps", self.steps, MAX_STEPS)?;
+        count("batch_size", self.batch_size, MAX_BATCH_SIZE)?;
+        for (key, v) in [
+            ("checkpoint_every", self.checkpoint_every),
+            ("log_every", self.log_every),
+        ] {
+            if v == 0 {
+                return Err(format!("`{key}` = 0: must be at least 1"));
+            }
         }
-        let positive = |x: f64| x.is_finite() && x > 0.0;
-        if !positive(self.learning_rate) || !positive(self.final_learning_rate) || !(0.0..=1.0).contains(&self.drop_at)
-        {
-            return bad("learning rates must be positive and drop_at within [0, 1]".into());
+        for (key, v) in [
+            ("learning_rate", self.learning_rate),
+            ("final_learning_rate", self.final_learning_rate),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return Err(format!("`{key}` = {v}: must be a number in (0, 1]"));
+            }
         }
-        self.model.check().map_err(TrainError::Config)?;
+        if !(0.0..=1.0).contains(&self.drop_at) {
+            return Err(format!("`drop_at` = {}: must lie within [0, 1]", self.drop_at));
+        }
+        for (key, v) in [("width", self.width), ("height", self.height)] {
+            if v == 0 || !v.is_multiple_of(SIZE_MULTIPLE) || v > MAX_SIZE {
+                return Err(format!(
+                    "`{key}` = {v}: the network size must be a positive multiple of {SIZE_MULTIPLE}, at most {MAX_SIZE}"
+                ));
+            }
+        }
+        check_size(self.width, self.height).map_err(|e| e.to_string())?;
+        let pixels = self.batch_size as u64 * u64::from(self.width) * u64::from(self.height);
+        if pixels > MAX_BATCH_PIXELS {
+            return Err(format!(
+                "`batch_size` × `width` × `height` = {} × {} × {} = {pixels} pixels per batch, more than {MAX_BATCH_PIXELS}",
+                self.batch_size, self.width, self.height
+            ));
+        }
+        self.model.check()?;
         if self.mode != Mode::Supervised {
-            self.self_supervised.check().map_err(TrainError::Config)?;
+            self.self_supervised.check()?;
         }
         Ok(())
+    }
+
+    /// A training config from JSON text (the fields of `TrainConfig`, each optional), checked by
+    /// [`validate`](Self::validate). Every error starts with `origin` (the file it came from) and
+    /// names the key at fault.
+    pub fn from_json(text: &str, origin: &Path) -> Result<TrainConfig, TrainError> {
+        let config: TrainConfig =
+            parse_json(text).map_err(|m| TrainError::Config(format!("{}: {m}", origin.display())))?;
+        config
+            .check()
+            .map_err(|m| TrainError::Config(format!("{}: {m}", origin.display())))?;
+        Ok(config)
+    }
+
+    /// [`from_json`](Self::from_json) of a file.
+    pub fn load(path: &Path) -> Result<TrainConfig, TrainError> {
+        let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
+        TrainConfig::from_json(&text, path)
     }
 
     pub fn learning_rate_at(&self, step: usize) -> f64 {
@@ -121,6 +190,10 @@ impl RunPaths {
 struct Latest {
     step: usize,
     checkpoint: String,
+    /// Every checkpoint of the run written since has a `checksums.json`, so one without is
+    /// damaged. Absent (false) in runs written before checksums existed.
+    #[serde(default)]
+    checksums: bool,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -139,6 +212,56 @@ fn json<T: Serialize>(value: &T) -> Vec<u8> {
     v
 }
 
+/// Reads JSON into `T`; an error names the key at fault where one is (`model.base_channels`),
+/// found by reading each key alone: every level of a training config has defaults, so a key that
+/// fails alone is the one that fails the whole.
+pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    let e = match serde_json::from_str::<T>(text) {
+        Ok(v) => return Ok(v),
+        Err(e) => e,
+    };
+    let key = serde_json::from_str::<serde_json::Value>(text)
+        .ok()
+        .and_then(|root| culprit::<T>(&root, &mut Vec::new()));
+    Err(match key {
+        Some(key) => format!("`{key}`: {e}"),
+        None => e.to_string(),
+    })
+}
+
+fn culprit<T: serde::de::DeserializeOwned>(root: &serde_json::Value, path: &mut Vec<String>) -> Option<String> {
+    let node = path.iter().try_fold(root, |n, k| n.get(k))?;
+    for (key, value) in node.as_object()? {
+        path.push(key.clone());
+        let alone = path
+            .iter()
+            .rev()
+            .fold(value.clone(), |inner, k| serde_json::json!({ k.as_str(): inner }));
+        if serde_json::from_value::<T>(alone).is_err() {
+            let deeper = if value.is_object() {
+                culprit::<T>(root, path)
+            } else {
+                None
+            };
+            return Some(deeper.unwrap_or_else(|| path.join(".")));
+        }
+        path.pop();
+    }
+    None
+}
+
+/// The bytes of a module as safetensors, in canonical order.
+fn safetensors_bytes<M: ModuleSnapshot>(module: &M, path: &Path) -> Result<Vec<u8>, TrainError> {
+    let failed = |message: String| TrainError::Checkpoint {
+        path: path.to_owned(),
+        message,
+    };
+    let mut store = SafetensorsStore::from_bytes(None);
+    module.save_into(&mut store).map_err(|e| failed(e.to_string()))?;
+    let bytes = store.get_bytes().map_err(|e| failed(e.to_string()))?;
+    canonical_safetensors(&bytes).map_err(failed)
+}
+
 fn save_checkpoint(
     run: &RunPaths,
     step: usize,
@@ -146,42 +269,34 @@ fn save_checkpoint(
     optimizer: &burn::optim::ModuleOptimizer,
 ) -> Result<(), TrainError> {
     let dir = run.checkpoint(step);
-    std::fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
-    let safetensors = |module: &dyn Fn(&mut SafetensorsStore) -> Result<(), String>, name: &str| {
-        let path = dir.join(name);
-        module(&mut SafetensorsStore::from_file(&path).overwrite(true))
-            .map_err(|message| TrainError::Checkpoint { path, message })
-    };
-    safetensors(
-        &|store| trainable.net.save_into(store).map_err(|e| e.to_string()),
-        "model.safetensors",
-    )?;
+    let mut files = vec![(
+        MODEL_SAFETENSORS,
+        safetensors_bytes(&trainable.net, &dir.join(MODEL_SAFETENSORS))?,
+    )];
     if let Some(pose) = &trainable.pose {
-        safetensors(
-            &|store| pose.save_into(store).map_err(|e| e.to_string()),
-            "pose.safetensors",
-        )?;
+        files.push((POSE_SAFETENSORS, safetensors_bytes(pose, &dir.join(POSE_SAFETENSORS))?));
     }
     // burn's own format as well, of everything trained: it keeps the parameter ids that the
     // optimizer state is keyed by, so that a resumed run continues with its Adam moments
     // (safetensors has no place for them).
-    let record = dir.join("model.bpk");
-    trainable
-        .clone()
-        .save_file(&record)
-        .map_err(|e| TrainError::Checkpoint {
-            path: record.clone(),
-            message: e.to_string(),
-        })?;
-    let optim = dir.join("optimizer.bpk");
-    let bytes = optimizer.into_bytes().map_err(|e| TrainError::Checkpoint {
-        path: optim.clone(),
-        message: e.to_string(),
-    })?;
-    write_atomic(&optim, &bytes).map_err(|e| TrainError::io(&optim, e))?;
+    let pack = |name: &str, bytes: Result<burn::tensor::Bytes, burn::store::RecordError>| {
+        bytes
+            .map_err(|e| e.to_string())
+            .and_then(|b| canonical_pack(b.to_vec()))
+            .map_err(|message| TrainError::Checkpoint {
+                path: dir.join(name),
+                message,
+            })
+    };
+    let record = pack(MODEL_RECORD, trainable.clone().into_record().into_bytes())?;
+    files.push((MODEL_RECORD, record));
+    files.push((OPTIMIZER_RECORD, pack(OPTIMIZER_RECORD, optimizer.into_bytes())?));
+    write_checkpoint(&dir, &files)?;
+    remove_stale_temporaries(&run.root);
     let latest = Latest {
         step,
         checkpoint: format!("checkpoints/step-{step:08}"),
+        checksums: true,
     };
     write_atomic(&run.latest(), &json(&latest)).map_err(|e| TrainError::io(run.latest(), e))?;
     // Keep the two newest checkpoints: the current one and its predecessor.
@@ -196,23 +311,32 @@ fn save_checkpoint(
 }
 
 /// Loads the weights of a checkpoint into a freshly built model, refusing one of another
-/// architecture.
+/// architecture, and one that does not match its SHA-256 in the `checksums.json` beside it.
 pub fn load_weights(model: &mut DistanceNet, weights: &Path) -> Result<(), TrainError> {
-    if !weights.exists() {
-        return Err(TrainError::Checkpoint {
-            path: weights.to_owned(),
-            message: "no such checkpoint".into(),
-        });
-    }
-    let result = model
-        .load_from(&mut legacy_names(SafetensorsStore::from_file(weights)))
-        .map_err(|e| TrainError::Checkpoint {
-            path: weights.to_owned(),
-            message: e.to_string(),
-        })?;
+    let bytes = match std::fs::read(weights) {
+        Ok(bytes) => bytes,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(TrainError::Checkpoint {
+                path: weights.to_owned(),
+                message: "no such checkpoint".into(),
+            });
+        }
+        Err(e) => return Err(TrainError::io(weights, e)),
+    };
+    verify_file(weights, &bytes)?;
+    load_weights_from(model, bytes, weights)
+}
+
+/// [`load_weights`] of bytes already read (and checked); `path` names them in errors.
+pub(crate) fn load_weights_from(model: &mut DistanceNet, bytes: Vec<u8>, path: &Path) -> Result<(), TrainError> {
+    let result = decode(path, || {
+        model
+            .load_from(&mut legacy_names(SafetensorsStore::from_bytes(Some(bytes))))
+            .map_err(|e| e.to_string())
+    })?;
     if !result.is_success() || !result.missing.is_empty() || !result.unused.is_empty() {
         return Err(TrainError::Checkpoint {
-            path: weights.to_owned(),
+            path: path.to_owned(),
             message: format!("a checkpoint of another architecture (or another model config): {result}"),
         });
     }
@@ -231,21 +355,62 @@ fn legacy_names(store: SafetensorsStore) -> SafetensorsStore {
         .with_key_remapping(r"^head\.", "distance.head.")
 }
 
-/// The newest checkpoint of a run: (step, folder).
-pub fn latest_checkpoint(run: &Path) -> Result<(usize, PathBuf), TrainError> {
+fn read_latest(run: &Path) -> Result<Latest, TrainError> {
     let paths = RunPaths::new(run);
     let text = std::fs::read(paths.latest()).map_err(|_| TrainError::Checkpoint {
         path: run.to_owned(),
         message: "no checkpoint in this run folder (latest.json is missing); train first".into(),
     })?;
-    let latest: Latest = serde_json::from_slice(&text).map_err(|e| TrainError::Checkpoint {
+    let failed = |message: String| TrainError::Checkpoint {
         path: paths.latest(),
-        message: e.to_string(),
-    })?;
+        message,
+    };
+    let text = std::str::from_utf8(&text).map_err(|_| failed("not UTF-8 text".into()))?;
+    let latest: Latest = parse_json(text).map_err(failed)?;
+    let expected = format!("checkpoints/step-{:08}", latest.step);
+    if latest.step == 0 || latest.checkpoint != expected {
+        return Err(failed(format!(
+            "`checkpoint` is `{}` for `step` {}; expected `{expected}` (a step of at least 1)",
+            latest.checkpoint, latest.step
+        )));
+    }
+    Ok(latest)
+}
+
+/// The checkpoint `latest.json` names: (step, folder). It is not read; loads go through
+/// [`intact_checkpoint`].
+pub fn latest_checkpoint(run: &Path) -> Result<(usize, PathBuf), TrainError> {
+    let latest = read_latest(run)?;
     Ok((latest.step, run.join(latest.checkpoint)))
 }
 
-/// The training configuration a run was started with.
+/// The newest intact checkpoint of a run, read: the one `latest.json` names if every file of it
+/// matches its SHA-256, otherwise the newest earlier one that does (each damaged file and the
+/// fallback are reported on stderr). With none intact, the error names the damaged file.
+pub fn intact_checkpoint(run: &Path) -> Result<Checkpoint, TrainError> {
+    let latest = read_latest(run)?;
+    newest_intact(
+        &run.join("checkpoints"),
+        latest.step,
+        &run.join(&latest.checkpoint),
+        latest.checksums,
+    )
+}
+
+/// A checkpoint's distance network, on `device`.
+pub fn checkpoint_model(
+    checkpoint: &Checkpoint,
+    config: &ModelConfig,
+    device: &Device,
+) -> Result<DistanceNet, TrainError> {
+    let mut model = config.init(device);
+    let bytes = checkpoint.file(MODEL_SAFETENSORS)?.to_vec();
+    load_weights_from(&mut model, bytes, &checkpoint.dir.join(MODEL_SAFETENSORS))?;
+    Ok(model)
+}
+
+/// The training configuration a run was started with, checked ([`TrainConfig::validate`]);
+/// errors name `config.json`.
 pub fn run_config(run: &Path) -> Result<(PathBuf, TrainConfig), TrainError> {
     let rc = read_run_config(run)?;
     Ok((rc.data, rc.train))
@@ -254,14 +419,22 @@ pub fn run_config(run: &Path) -> Result<(PathBuf, TrainConfig), TrainError> {
 fn read_run_config(run: &Path) -> Result<RunConfig, TrainError> {
     let path = RunPaths::new(run).config();
     let text = std::fs::read(&path).map_err(|e| TrainError::io(&path, e))?;
-    serde_json::from_slice(&text).map_err(|e| TrainError::Checkpoint {
+    let failed = |message: String| TrainError::Checkpoint {
         path: path.clone(),
-        message: e.to_string(),
-    })
+        message,
+    };
+    let text = std::str::from_utf8(&text).map_err(|_| failed("not UTF-8 text".into()))?;
+    let rc: RunConfig = parse_json(text).map_err(failed)?;
+    rc.train.check().map_err(|m| failed(format!("in `train`: {m}")))?;
+    Ok(rc)
 }
 
 pub struct TrainSummary {
+    /// The run's steps, all told.
     pub steps: usize,
+    /// The steps this call trained (0: the run was complete already).
+    pub trained: usize,
+    /// The loss at the last step (for a complete run, as logged).
     pub final_loss: f32,
     pub seconds: f64,
 }
@@ -339,15 +512,21 @@ pub fn train_from(
     bars: &MultiProgress,
 ) -> Result<TrainSummary, TrainError> {
     let paths = RunPaths::new(run);
-    let (config, start) = if resume && paths.latest().exists() {
+    let (config, checkpoint) = if resume && paths.latest().exists() {
         let (_, stored) = run_config(run)?;
-        let (step, _) = latest_checkpoint(run)?;
+        remove_stale_temporaries(run);
+        if let Ok(list) = std::fs::read_dir(run.join("checkpoints")) {
+            for entry in list.filter_map(|e| e.ok()) {
+                remove_stale_temporaries(&entry.path());
+            }
+        }
+        let checkpoint = intact_checkpoint(run)?;
         (
             TrainConfig {
                 steps: config.steps.max(stored.steps),
                 ..stored
             },
-            step,
+            Some(checkpoint),
         )
     } else {
         if paths.latest().exists() {
@@ -356,9 +535,19 @@ pub fn train_from(
                 run.display()
             )));
         }
-        (config.clone(), 0)
+        (config.clone(), None)
     };
     config.validate()?;
+    let start = checkpoint.as_ref().map_or(0, |c| c.step);
+    if start >= config.steps {
+        // Nothing left to train: the run is complete. Nothing is written.
+        return Ok(TrainSummary {
+            steps: start,
+            trained: 0,
+            final_loss: logged_loss(&paths.metrics(), start).unwrap_or(f32::NAN),
+            seconds: 0.0,
+        });
+    }
     let mut source = open(&config)?;
     source.end_at(config.steps);
     let described = source.describe();
@@ -378,39 +567,41 @@ pub fn train_from(
         }
     }
     std::fs::create_dir_all(run).map_err(|e| TrainError::io(run, e))?;
-    write_atomic(
-        &paths.config(),
-        &json(&RunConfig {
-            data: data.to_owned(),
-            source: Some(described),
-            train: config.clone(),
-        }),
-    )
-    .map_err(|e| TrainError::io(paths.config(), e))?;
+    let run_config = json(&RunConfig {
+        data: data.to_owned(),
+        source: Some(described),
+        train: config.clone(),
+    });
+    // A resumed run's config is rewritten only where it changed (more steps asked for).
+    if std::fs::read(paths.config()).ok().as_deref() != Some(run_config.as_slice()) {
+        write_atomic(&paths.config(), &run_config).map_err(|e| TrainError::io(paths.config(), e))?;
+    }
 
     let device = device.clone().autodiff();
     // burn's CPU backend keeps one global generator: the initial weights are reproducible as long
     // as nothing else in the process draws from it while the model is built.
     device.seed(config.seed);
-    let mut model = Trainable::new(&config.model, config.mode, &config.self_supervised, &device);
+    let mut model =
+        Trainable::new(&config.model, config.mode, &config.self_supervised, &device).map(&mut SequentialIds::default());
     let mut optimizer = AdamConfig::new().init();
-    if start > 0 {
-        let dir = run.join(format!("checkpoints/step-{start:08}"));
-        let record = dir.join("model.bpk");
-        model = model.try_load_file(&record).map_err(|e| TrainError::Checkpoint {
-            path: record.clone(),
-            message: e.to_string(),
+    if let Some(checkpoint) = &checkpoint {
+        let record_path = checkpoint.dir.join(MODEL_RECORD);
+        let record = checkpoint.file(MODEL_RECORD)?.to_vec();
+        model = decode(&record_path, || {
+            burn::store::ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(record))
+                .and_then(|r| model.try_load_record(r))
+                .map_err(|e| e.to_string())
         })?;
-        let optim = dir.join("optimizer.bpk");
-        let bytes = std::fs::read(&optim).map_err(|e| TrainError::io(&optim, e))?;
-        optimizer = optimizer
-            .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
-            .map_err(|e| TrainError::Checkpoint {
-                path: optim.clone(),
-                message: e.to_string(),
-            })?;
+        let optim_path = checkpoint.dir.join(OPTIMIZER_RECORD);
+        let bytes = checkpoint.file(OPTIMIZER_RECORD)?.to_vec();
+        optimizer = decode(&optim_path, || {
+            optimizer
+                .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+                .map_err(|e| e.to_string())
+        })?;
         truncate_log(&paths.metrics(), start)?;
     }
+    drop(checkpoint);
 
     let bar = bars.add(ProgressBar::new(config.steps as u64).with_position(start as u64));
     bar.set_style(
@@ -504,6 +695,7 @@ pub fn train_from(
     bars.remove(&bar);
     Ok(TrainSummary {
         steps: config.steps,
+        trained: config.steps - start,
         final_loss,
         seconds: started.elapsed().as_secs_f64(),
     })
@@ -528,6 +720,16 @@ fn append_log(path: &Path, lines: &[serde_json::Value]) -> Result<(), TrainError
         text.push('\n');
     }
     write_atomic(path, text.as_bytes()).map_err(|e| TrainError::io(path, e))
+}
+
+/// The loss the metrics log holds for `step`.
+fn logged_loss(path: &Path, step: usize) -> Option<f32> {
+    let text = std::fs::read_to_string(path).ok()?;
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["step"].as_u64() == Some(step as u64))
+        .find_map(|v| v["loss"].as_f64())
+        .map(|l| l as f32)
 }
 
 /// Drops log lines past the checkpoint a resumed run continues from.

@@ -41,7 +41,12 @@ pub fn generate(config: &SceneConfig, seed: u64) -> Result<Scene> {
         SceneKind::Street => street::build(&mut b)?,
     }
     let scene = b.finish();
-    scene.validate()?;
+    scene.validate().map_err(|e| {
+        SceneError::config(
+            config.source.clone().unwrap_or_else(|| "<scene config>".into()),
+            format!("the generated scene is not valid: {e}"),
+        )
+    })?;
     Ok(scene)
 }
 
