@@ -24,7 +24,14 @@ fn an_opengl_adapter_is_refused_and_nothing_is_written() {
     let dir = scratch("gl");
     let out = dir.path().join("dataset");
     let o = svdist_env(
-        &["generate", "--preset", "tiny", "--quiet", "--out", out.to_str().unwrap()],
+        &[
+            "generate",
+            "--preset",
+            "tiny",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ],
         &[("WGPU_BACKEND", "gl")],
     );
     assert_refused(&o, &["mesa-vulkan-drivers"]);
@@ -43,7 +50,14 @@ fn a_folder_that_is_not_an_svdist_dataset_is_left_untouched() {
     }
     let before = files_under(&copy);
     assert!(before.len() > 10, "the fixture has its files");
-    let o = svdist(&["generate", "--preset", "tiny", "--quiet", "--out", copy.to_str().unwrap()]);
+    let o = svdist(&[
+        "generate",
+        "--preset",
+        "tiny",
+        "--quiet",
+        "--out",
+        copy.to_str().unwrap(),
+    ]);
     assert_refused(&o, &["not an svdist dataset", copy.to_str().unwrap()]);
     assert_eq!(files_under(&copy), before, "every file as it was, and none added");
 }
@@ -54,7 +68,15 @@ fn sizes_threads_and_assets_that_cannot_work_are_refused_before_anything_is_writ
     let out = dir.path().join("dataset");
     let out_arg = out.to_str().unwrap();
     assert_refused(
-        &svdist(&["generate", "--preset", "tiny", "--resolution", "4096x4096", "--out", out_arg]),
+        &svdist(&[
+            "generate",
+            "--preset",
+            "tiny",
+            "--resolution",
+            "4096x4096",
+            "--out",
+            out_arg,
+        ]),
         &["resolution", "4096×4096"],
     );
     assert_refused(
@@ -69,7 +91,15 @@ fn sizes_threads_and_assets_that_cannot_work_are_refused_before_anything_is_writ
     )
     .unwrap();
     assert_refused(
-        &svdist(&["generate", "--preset", "tiny", "--config", config.to_str().unwrap(), "--out", out_arg]),
+        &svdist(&[
+            "generate",
+            "--preset",
+            "tiny",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            out_arg,
+        ]),
         &["car.glb"],
     );
     assert!(!out.exists(), "a refusal wrote {}", out.display());

@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use svdist_camera::{
-    CameraError, CameraName, LensRegion, LensSet, LensSpace, Mounts, Orientation, RadialPoly, Spread, sample_lens_sets, sample_region_lens_sets,
+    CameraError, CameraName, LensRegion, LensSet, LensSpace, Mounts, Orientation, RadialPoly, Spread, sample_lens_sets,
+    sample_region_lens_sets,
 };
 #[cfg(feature = "render")]
 use svdist_renderer::RenderSettings;
@@ -494,7 +495,11 @@ impl GenerateConfig {
         )?;
         // A relative asset folder starts from the file that names it: the dataset config for
         // `[scene.<kind>.assets] folder`, the scene config file for its own.
-        let base = if folder_overridden { self.source.base_dir.clone() } else { file_dir };
+        let base = if folder_overridden {
+            self.source.base_dir.clone()
+        } else {
+            file_dir
+        };
         if let (Some(folder), Some(base)) = (&c.assets.folder, base)
             && folder.is_relative()
             && !folder.as_os_str().is_empty()
@@ -540,9 +545,7 @@ impl GenerateConfig {
         if !(t0.is_finite() && t1.is_finite() && t0 >= 0.0 && t1 >= t0 && t1 <= MAX_START_TIME) {
             return Err(l.err(
                 "start_time",
-                format!(
-                    "must be [min, max] seconds with 0 ≤ min ≤ max ≤ {MAX_START_TIME:e}, got [{t0}, {t1}]"
-                ),
+                format!("must be [min, max] seconds with 0 ≤ min ≤ max ≤ {MAX_START_TIME:e}, got [{t0}, {t1}]"),
             ));
         }
         let duration = self.frames as f64 / self.frame_rate;
@@ -622,12 +625,7 @@ impl GenerateConfig {
         if !(r.near.is_finite() && NEAR.contains(&r.near)) {
             return Err(l.err(
                 "render.near",
-                format!(
-                    "must be {} to {} metres, got {}",
-                    NEAR.start(),
-                    NEAR.end(),
-                    r.near
-                ),
+                format!("must be {} to {} metres, got {}", NEAR.start(), NEAR.end(), r.near),
             ));
         }
         let spread = self.lenses.spread.resolve().ok_or_else(|| {
@@ -668,7 +666,11 @@ impl GenerateConfig {
         for name in CameraName::ALL {
             let mount = self.mounts.get(name);
             let key = |field: &str| format!("mounts.{name}.{field}");
-            if mount.translation.iter().any(|t| !t.is_finite() || t.abs() > MAX_MOUNT_OFFSET) {
+            if mount
+                .translation
+                .iter()
+                .any(|t| !t.is_finite() || t.abs() > MAX_MOUNT_OFFSET)
+            {
                 return Err(l.err(
                     &key("translation"),
                     format!(
@@ -694,7 +696,11 @@ impl GenerateConfig {
                     pitch_down_deg,
                     roll_deg,
                 } => {
-                    for (field, v) in [("yaw_deg", yaw_deg), ("pitch_down_deg", pitch_down_deg), ("roll_deg", roll_deg)] {
+                    for (field, v) in [
+                        ("yaw_deg", yaw_deg),
+                        ("pitch_down_deg", pitch_down_deg),
+                        ("roll_deg", roll_deg),
+                    ] {
                         if !(v.is_finite() && v.abs() <= 360.0) {
                             return Err(l.err(
                                 &key(&format!("orientation.{field}")),
@@ -918,8 +924,14 @@ mod tests {
     #[test]
     fn absurd_values_are_refused_naming_the_key() {
         for (text, key) in [
-            ("[mounts.FV]\norientation = { quaternion = [0.0, 0.0, 0.0, 0.0] }", "mounts.FV.orientation.quaternion"),
-            ("[mounts.RV]\norientation = { quaternion = [nan, 0.0, 0.0, 1.0] }", "mounts.RV.orientation.quaternion"),
+            (
+                "[mounts.FV]\norientation = { quaternion = [0.0, 0.0, 0.0, 0.0] }",
+                "mounts.FV.orientation.quaternion",
+            ),
+            (
+                "[mounts.RV]\norientation = { quaternion = [nan, 0.0, 0.0, 1.0] }",
+                "mounts.RV.orientation.quaternion",
+            ),
             ("[mounts.MVL]\ntranslation = [nan, 0.0, 1.0]", "mounts.MVL.translation"),
             ("[mounts.MVR]\ntranslation = [1e9, 0.0, 1.0]", "mounts.MVR.translation"),
             (
@@ -958,7 +970,10 @@ mod tests {
     #[test]
     fn a_bad_scene_override_names_the_dataset_config_key() {
         let e = refusal("[scene.parking-lot]\nduration = \"long\"");
-        assert!(e.starts_with("bad.toml: ") && e.contains("`scene.parking-lot.duration`"), "{e}");
+        assert!(
+            e.starts_with("bad.toml: ") && e.contains("`scene.parking-lot.duration`"),
+            "{e}"
+        );
         assert!(!e.contains("line "), "no line of a synthetic merged text: {e}");
     }
 

@@ -212,20 +212,23 @@ pub fn generate(config: &GenerateConfig, options: &GenerateOptions) -> Result<Ge
     std::thread::scope(|scope| -> Result<()> {
         for _ in 0..jobs {
             let (job_rx, done_tx, layout, bar) = (&job_rx, done_tx.clone(), &layout, &bar);
-            let spawned = std::thread::Builder::new().name("svdist encoder".into()).spawn_scoped(scope, move || {
-                loop {
-                    let job = job_rx.lock().unwrap_or_else(|e| e.into_inner()).recv();
-                    let Ok(job) = job else { break };
-                    let result = write_frame(layout, &job).map(|()| job.frame);
-                    if result.is_ok() {
-                        bar.inc(1);
+            let spawned = std::thread::Builder::new()
+                .name("svdist encoder".into())
+                .spawn_scoped(scope, move || {
+                    loop {
+                        let job = job_rx.lock().unwrap_or_else(|e| e.into_inner()).recv();
+                        let Ok(job) = job else { break };
+                        let result = write_frame(layout, &job).map(|()| job.frame);
+                        if result.is_ok() {
+                            bar.inc(1);
+                        }
+                        if done_tx.send(result).is_err() {
+                            break;
+                        }
                     }
-                    if done_tx.send(result).is_err() {
-                        break;
-                    }
-                }
-            });
-            spawned.map_err(|e| DatasetError::Invalid(format!("cannot start an encoder thread (--jobs {jobs}): {e}")))?;
+                });
+            spawned
+                .map_err(|e| DatasetError::Invalid(format!("cannot start an encoder thread (--jobs {jobs}): {e}")))?;
         }
         drop(done_tx);
         let rendered = render_frames(&plan, &pending, &mut renderer, first_scene, &job_tx, &done_rx);

@@ -10,9 +10,11 @@
 
 pub mod config;
 pub mod error;
+pub mod expected;
 pub mod fs;
 #[cfg(feature = "render")]
 pub mod generate;
+pub mod json;
 pub mod layout;
 pub mod manifest;
 #[cfg(feature = "render")]

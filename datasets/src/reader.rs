@@ -203,6 +203,8 @@ impl Dataset {
     }
 
     fn open_svdist(layout: Layout) -> Result<Dataset> {
+        // Also checks that the manifest's parts agree (the same check `svdist inspect` makes), so
+        // that every index below is in range.
         let manifest = Manifest::load(&layout.manifest())?;
         let listed = read_split_files(&layout, true)?;
         let mut entries = Vec::with_capacity(manifest.frames.len() * 4);
@@ -222,7 +224,7 @@ impl Dataset {
                     camera: cam,
                     sequence: Some(f.sequence),
                     lens: seq.lens(cam),
-                    next: seq.contains(f.frame + 1).then_some(f.frame + 1),
+                    next: f.frame.checked_add(1).filter(|&n| seq.contains(n)),
                 });
             }
         }
@@ -285,19 +287,7 @@ impl Dataset {
     }
 
     fn rgb(&self, path: &Path, size: (u32, u32)) -> Result<RgbImage> {
-        let img = writer::decode_png(&fs::read(path)?, path)?;
-        if (img.width(), img.height()) != size {
-            return Err(DatasetError::corrupt(
-                path,
-                format!(
-                    "is {}×{}, its calibration says {}×{}",
-                    img.width(),
-                    img.height(),
-                    size.0,
-                    size.1
-                ),
-            ));
-        }
+        let img = decode_png_sized(path, size)?;
         Ok(RgbImage {
             width: img.width(),
             height: img.height(),
@@ -328,14 +318,13 @@ impl Dataset {
         }
         let semantics = if options.semantics {
             let p = self.path(FileKind::GtLabels, frame, cam);
-            let img = writer::decode_png(&fs::read(&p)?, &p)?;
+            let img = decode_png_sized(&p, size)?;
             if img.color() != image::ColorType::L8 {
                 return Err(DatasetError::corrupt(
                     &p,
                     format!("is {:?}, expected 8-bit class ids (L8)", img.color()),
                 ));
             }
-            check_size(&p, (img.width(), img.height()), size)?;
             Some(LabelMap {
                 width: size.0,
                 height: size.1,
@@ -346,8 +335,7 @@ impl Dataset {
         };
         let instances = if options.instances {
             let p = self.path(FileKind::Instance, frame, cam);
-            let img = writer::decode_png(&fs::read(&p)?, &p)?;
-            check_size(&p, (img.width(), img.height()), size)?;
+            let img = decode_png_sized(&p, size)?;
             Some(LabelMap {
                 width: size.0,
                 height: size.1,
@@ -359,8 +347,24 @@ impl Dataset {
         let distance = match (options.distance, self.kind) {
             (true, DatasetKind::Svdist) => {
                 let p = self.path(FileKind::Distance, frame, cam);
-                let d = writer::decode_distance_exr(&fs::read(&p)?, &p)?;
+                let bytes = fs::read(&p)?;
+                // The header first: a file that declares another size is not decoded.
+                check_size(&p, writer::exr_size(&bytes, &p)?, size)?;
+                let d = writer::decode_distance_exr(&bytes, &p)?;
                 check_size(&p, (d.width, d.height), size)?;
+                let n = size.0 as usize * size.1 as usize;
+                if d.distance.len() != n || d.valid.len() != n {
+                    return Err(DatasetError::corrupt(
+                        &p,
+                        format!(
+                            "channels hold {} and {} samples, a {}×{} image has {n}",
+                            d.distance.len(),
+                            d.valid.len(),
+                            size.0,
+                            size.1
+                        ),
+                    ));
+                }
                 Some(DistanceMap {
                     width: d.width,
                     height: d.height,
@@ -430,7 +434,8 @@ impl EgoMotion {
 /// The ego motion from the vehicle data `here` to a neighbour's, `n`, seen from a camera mounted
 /// at `extrinsic` (camera → vehicle).
 pub fn neighbour_motion(here: &VehicleData, n: &VehicleData, extrinsic: Pose) -> NeighbourMotion {
-    let dt = (n.timestamp - here.timestamp) as f64 * 1e-6;
+    // In i128: timestamps come from files, and their difference may not fit an i64.
+    let dt = (n.timestamp as i128 - here.timestamp as i128) as f64 * 1e-6;
     let poses = here.ego_pose.zip(n.ego_pose).map(|(a, b)| (a.pose(), b.pose()));
     let camera_to_neighbour = poses.map(|(a, b)| (b * extrinsic).inverse() * (a * extrinsic));
     let displacement = match poses {
@@ -445,6 +450,17 @@ pub fn neighbour_motion(here: &VehicleData, n: &VehicleData, extrinsic: Pose) ->
         camera_to_neighbour,
         displacement,
     }
+}
+
+/// Decodes a PNG whose header declares `size` (a file that declares another size is not decoded,
+/// nor its pixels allocated).
+fn decode_png_sized(path: &Path, size: (u32, u32)) -> Result<image::DynamicImage> {
+    let bytes = fs::read(path)?;
+    let (w, h, _) = writer::png_header(&bytes, path)?;
+    check_size(path, (w, h), size)?;
+    let img = writer::decode_png(&bytes, path)?;
+    check_size(path, (img.width(), img.height()), size)?;
+    Ok(img)
 }
 
 fn check_size(path: &Path, got: (u32, u32), want: (u32, u32)) -> Result<()> {

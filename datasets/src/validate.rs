@@ -3,19 +3,27 @@
 //! colour labels matching them, calibration JSON valid and equal to the lens the manifest names,
 //! vehicle data matching the frame times, split files matching the manifest and disjoint by lens
 //! (judged from the calibration files themselves). Every problem names its file.
+//!
+//! Beyond decoding: an image without a single valid distance pixel, or an RGB image of one
+//! colour, is a degenerate render (what a GPU adapter that draws nothing gives) and a problem;
+//! vehicle data must be byte for byte what the generator writes for the frame (the ego of the
+//! scene that the manifest's scene config and seed give, [`crate::expected`]); and a manifest
+//! whose parts disagree is refused before anything is indexed with it
+//! ([`Manifest::check_consistent`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use rayon::prelude::*;
 use svdist_camera::{Calibration, CameraName, Extrinsic};
 use svdist_scenes::SemanticClass;
 
+use crate::expected::{SequenceEgo, first_difference};
 use crate::fs;
 use crate::layout::{FileKind, Layout, image_name};
-use crate::manifest::{Manifest, intrinsic_json};
-use crate::plan::timestamp_us;
+use crate::manifest::{GENERATOR, Manifest, intrinsic_json};
 use crate::splits::{Split, parse_split_file};
 use crate::writer::{self, VehicleData};
 
@@ -70,6 +78,8 @@ pub struct ImageChecker {
     layout: Layout,
     manifest: Manifest,
     extrinsics: Vec<Extrinsic>,
+    /// Each sequence's ego, built on first use (its scene is generated once).
+    egos: Vec<OnceLock<Result<SequenceEgo, String>>>,
 }
 
 fn at(path: &Path, problem: impl fmt::Display) -> String {
@@ -82,15 +92,35 @@ impl ImageChecker {
             .iter()
             .map(|&c| Extrinsic::from_pose(&manifest.config.mounts.get(c).pose()))
             .collect();
+        let egos = manifest.sequences.iter().map(|_| OnceLock::new()).collect();
         ImageChecker {
             layout,
             manifest,
             extrinsics,
+            egos,
         }
     }
 
     pub fn manifest(&self) -> &Manifest {
         &self.manifest
+    }
+
+    /// The ego of sequence `index`, or why it cannot be rebuilt (naming the manifest field).
+    fn ego(&self, index: usize) -> Result<&SequenceEgo, String> {
+        let (Some(cell), Some(seq)) = (self.egos.get(index), self.manifest.sequences.get(index)) else {
+            return Err(format!("has no sequence {index}"));
+        };
+        // Not `get_or_init`: that blocks the other threads' checks of the sequence while one builds
+        // it, and a rayon worker waiting there could be handed a check that waits on itself. Two
+        // threads may build the same ego at the start; the first one stored wins.
+        if cell.get().is_none() {
+            let _ = cell.set(SequenceEgo::of_sequence(&self.manifest, seq));
+        }
+        match cell.get() {
+            Some(Ok(ego)) => Ok(ego),
+            Some(Err(e)) => Err(e.clone()),
+            None => Err(format!("has no sequence {index}")),
+        }
     }
 
     pub fn check(&self, frame: u64, cam: CameraName) -> ImageCheck {
@@ -168,7 +198,24 @@ impl ImageChecker {
 
         let decode = |kind: FileKind, color: image::ColorType, p: &mut Vec<String>| -> Option<image::DynamicImage> {
             let file = path(kind);
-            let img = fs::read(&file).and_then(|b| writer::decode_png(&b, &file));
+            // The header first: a file that declares another size is not decoded (nor allocated).
+            let img = fs::read(&file).and_then(|b| {
+                let (hw, hh, _) = writer::png_header(&b, &file)?;
+                // A decoder stops after the last pixel; a file cut after that is still cut.
+                if !b.ends_with(&PNG_END) {
+                    return Err(crate::DatasetError::corrupt(
+                        &file,
+                        "not a readable PNG: truncated (it does not end with an IEND chunk)",
+                    ));
+                }
+                if (hw, hh) != (w, h) {
+                    return Err(crate::DatasetError::corrupt(
+                        &file,
+                        format!("is {hw}×{hh}, its calibration says {w}×{h}"),
+                    ));
+                }
+                writer::decode_png(&b, &file)
+            });
             match img {
                 Err(e) => {
                     p.push(e.to_string());
@@ -188,8 +235,19 @@ impl ImageChecker {
                 Ok(img) => Some(img),
             }
         };
-        decode(FileKind::Rgb, image::ColorType::Rgb8, p);
-        decode(FileKind::Previous, image::ColorType::Rgb8, p);
+        for kind in [FileKind::Rgb, FileKind::Previous] {
+            if let Some(img) = decode(kind, image::ColorType::Rgb8, p)
+                && let Some(colour) = single_colour(img.as_bytes())
+            {
+                p.push(at(
+                    &path(kind),
+                    format!(
+                        "every pixel is the colour {colour:?}: a degenerate render (a GPU adapter that draws \
+                         nothing?); render it again on a working adapter"
+                    ),
+                ));
+            }
+        }
         let classes = decode(FileKind::GtLabels, image::ColorType::L8, p).map(|i| i.into_luma8().into_raw());
         if let Some(c) = &classes {
             let mut bad = None;
@@ -234,15 +292,36 @@ impl ImageChecker {
         let instances = decode(FileKind::Instance, image::ColorType::L16, p);
 
         let dist_path = path(FileKind::Distance);
-        match fs::read(&dist_path).and_then(|b| writer::decode_distance_exr(&b, &dist_path)) {
+        let distance = fs::read(&dist_path).and_then(|b| {
+            // The header first: a file that declares another size is not decoded.
+            let (dw, dh) = writer::exr_size(&b, &dist_path)?;
+            if (dw, dh) != (w, h) {
+                return Ok(Err((dw, dh)));
+            }
+            writer::decode_distance_exr(&b, &dist_path).map(Ok)
+        });
+        match distance {
             Err(e) => p.push(e.to_string()),
-            Ok(d) if (d.width, d.height) != (w, h) => {
+            Ok(Err((dw, dh))) => {
+                p.push(at(&dist_path, format!("is {dw}×{dh}, its calibration says {w}×{h}")));
+            }
+            Ok(Ok(d)) if (d.width, d.height) != (w, h) => {
                 p.push(at(
                     &dist_path,
                     format!("is {}×{}, its calibration says {w}×{h}", d.width, d.height),
                 ));
             }
-            Ok(d) => {
+            Ok(Ok(d)) if d.distance.len() != n || d.valid.len() != n => {
+                p.push(at(
+                    &dist_path,
+                    format!(
+                        "channels hold {} and {} samples, a {w}×{h} image has {n}",
+                        d.distance.len(),
+                        d.valid.len()
+                    ),
+                ));
+            }
+            Ok(Ok(d)) => {
                 out.stats.pixels = n as u64;
                 let mut first_bad: Option<(usize, String)> = None;
                 for i in 0..n {
@@ -272,35 +351,99 @@ impl ImageChecker {
                         &dist_path,
                         format!("pixel ({}, {}): {problem}", i % w as usize, i / w as usize),
                     ));
+                } else if out.stats.valid == 0 {
+                    p.push(at(
+                        &dist_path,
+                        "no valid pixel: the render saw nothing, a degenerate image (a GPU adapter that \
+                         draws nothing?); render it again on a working adapter",
+                    ));
                 }
             }
         }
 
-        for (kind, expected) in [
-            (FileKind::VehicleData, entry.timestamp_us),
-            (FileKind::VehicleDataPrevious, timestamp_us(entry.previous_time)),
+        // Vehicle data: byte for byte what the generator writes for this frame.
+        let exact = m.generator == GENERATOR;
+        for (kind, time) in [
+            (FileKind::VehicleData, entry.time),
+            (FileKind::VehicleDataPrevious, entry.previous_time),
         ] {
             let file = path(kind);
-            match fs::read(&file).and_then(|b| VehicleData::parse(&b, &file)) {
-                Err(e) => p.push(e.to_string()),
-                Ok(v) => {
-                    if v.timestamp != expected {
-                        p.push(at(
-                            &file,
-                            format!(
-                                "timestamp {} µs, the manifest's frame time is {expected} µs",
-                                v.timestamp
-                            ),
-                        ));
-                    }
-                    if v.ego_pose.is_none() {
-                        p.push(at(&file, "field `ego_pose`: missing"));
-                    }
+            let bytes = match fs::read(&file) {
+                Ok(b) => b,
+                Err(e) => {
+                    p.push(e.to_string());
+                    continue;
                 }
+            };
+            let v = match VehicleData::parse(&bytes, &file) {
+                Ok(v) => v,
+                Err(e) => {
+                    p.push(e.to_string());
+                    continue;
+                }
+            };
+            let expected_ts = crate::plan::timestamp_us(time);
+            if v.timestamp != expected_ts {
+                p.push(at(
+                    &file,
+                    format!(
+                        "timestamp {} µs, the manifest's frame time is {expected_ts} µs",
+                        v.timestamp
+                    ),
+                ));
+                continue;
             }
+            if v.ego_pose.is_none() {
+                p.push(at(&file, "field `ego_pose`: missing"));
+                continue;
+            }
+            if !exact {
+                // Another generator's trajectories may differ: only what the manifest says.
+                if v.sequence != Some(entry.sequence) || v.frame != Some(frame) {
+                    p.push(at(
+                        &file,
+                        format!(
+                            "fields `sequence`, `frame` are {:?}, {:?}; the manifest gives {}, {frame}",
+                            v.sequence, v.frame, entry.sequence
+                        ),
+                    ));
+                }
+                continue;
+            }
+            let ego = match self.ego(entry.sequence) {
+                Ok(e) => e,
+                Err(e) => {
+                    p.push(format!(
+                        "{}: {e} (so vehicle data cannot be checked)",
+                        self.layout.manifest().display()
+                    ));
+                    continue;
+                }
+            };
+            let want = ego.vehicle_data(entry.sequence, frame, time);
+            if bytes == writer::to_json_pretty(&want) {
+                continue;
+            }
+            let problem = match first_difference(&v, &want) {
+                Some((field, got, want)) => {
+                    format!("field `{field}`: {got}, the generator writes {want} for this frame (edited or damaged)")
+                }
+                None => "not the file the generator writes for this frame (other formatting or fields)".to_owned(),
+            };
+            p.push(at(&file, problem));
         }
         out
     }
+}
+
+/// The IEND chunk that ends every PNG: length 0, type, CRC.
+const PNG_END: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xae, 0x42, 0x60, 0x82];
+
+/// The colour of an RGB8 image whose pixels all have one colour.
+fn single_colour(rgb: &[u8]) -> Option<[u8; 3]> {
+    let mut px = rgb.chunks_exact(3);
+    let first = px.next()?;
+    px.all(|p| p == first).then(|| [first[0], first[1], first[2]])
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -362,8 +505,10 @@ pub fn validate(root: &Path) -> Report {
     let manifest = checker.manifest();
     let mut stats = ImageStats::default();
     let mut lens_of: BTreeMap<String, Option<usize>> = BTreeMap::new();
+    let mut seen = BTreeSet::new();
     for ((f, c), check) in images.iter().zip(&checks) {
-        problems.extend(check.problems.iter().cloned());
+        // A problem of the manifest (a scene it cannot rebuild) is reported once, not per image.
+        problems.extend(check.problems.iter().filter(|p| seen.insert(p.as_str())).cloned());
         stats.add(&check.stats);
         lens_of.insert(image_name(*f, *c), check.stats.lens);
     }
@@ -379,7 +524,13 @@ pub fn validate(root: &Path) -> Report {
             .iter()
             .filter(|s| s.split == split)
             .flat_map(|s| {
-                manifest.frames[s.first_frame as usize..s.first_frame as usize + s.frames]
+                // In range: the manifest's sequences tile its frames (`Manifest::check_consistent`).
+                let frames = usize::try_from(s.first_frame)
+                    .ok()
+                    .and_then(|a| Some(a..a.checked_add(s.frames)?))
+                    .and_then(|r| manifest.frames.get(r))
+                    .unwrap_or_default();
+                frames
                     .iter()
                     .filter(|f| f.listed)
                     .flat_map(|f| manifest.cameras.iter().map(move |&c| image_name(f.frame, c)))

@@ -14,8 +14,8 @@ use crate::cube;
 use crate::error::RenderError;
 use crate::frame::{Frame, Timings};
 use crate::gpu::{self, Gpu};
-use crate::self_check;
 use crate::scene_gpu::GpuScene;
+use crate::self_check;
 use crate::settings::RenderSettings;
 
 const SHARED_WGSL: &str = include_str!("shared.wgsl");
@@ -446,9 +446,12 @@ impl Renderer {
         let pixels = width as u64 * height as u64;
         let size = format!("a {width}×{height} image");
         self.gpu.fits(&format!("the per-pixel output of {size}"), pixels * 12)?;
+        self.gpu.fits(
+            &format!("the ray table of {size}"),
+            pixels * size_of::<[f32; 4]>() as u64,
+        )?;
         self.gpu
-            .fits(&format!("the ray table of {size}"), pixels * size_of::<[f32; 4]>() as u64)?;
-        self.gpu.fits(&format!("the further-search list of {size}"), 4 * (pixels + 1))
+            .fits(&format!("the further-search list of {size}"), 4 * (pixels + 1))
     }
 
     /// The adapter in use, for logs and benchmark reports.

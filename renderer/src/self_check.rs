@@ -49,10 +49,15 @@ pub(crate) fn check(renderer: &mut Renderer) -> Result<(), String> {
     let pose = Pose::new(glam::DQuat::from_euler(glam::EulerRot::ZYX, 0.4, 0.3, 0.2), centre);
     let gpu_scene = renderer.upload(&scene).map_err(|e| e.to_string())?;
     let frame = renderer
-        .render(&gpu_scene, &scene, 0.0, &[View {
-            camera: &camera,
-            camera_to_world: pose,
-        }])
+        .render(
+            &gpu_scene,
+            &scene,
+            0.0,
+            &[View {
+                camera: &camera,
+                camera_to_world: pose,
+            }],
+        )
         .map_err(|e| e.to_string())?
         .remove(0);
     let mut coloured = 0;

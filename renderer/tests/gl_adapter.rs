@@ -16,7 +16,10 @@ fn an_opengl_adapter_renders_the_exact_answer_or_is_refused() {
             eprintln!("refused: {list}");
             let msg = RenderError::NoWorkingAdapter(list.clone()).to_string();
             assert!(list.contains("Gl"), "the refusal names the backend: {msg}");
-            assert!(msg.contains("mesa-vulkan-drivers"), "the refusal says what to install: {msg}");
+            assert!(
+                msg.contains("mesa-vulkan-drivers"),
+                "the refusal says what to install: {msg}"
+            );
             return;
         }
         // No GL driver at all on this machine: nothing to refuse.
@@ -41,16 +44,27 @@ fn an_opengl_adapter_renders_the_exact_answer_or_is_refused() {
         Motion::Static(Pose::IDENTITY),
         "ground",
     );
-    let camera = Camera::new(RadialPoly::WOODSCAPE_FRONT).unwrap().resized(160, 121).unwrap();
+    let camera = Camera::new(RadialPoly::WOODSCAPE_FRONT)
+        .unwrap()
+        .resized(160, 121)
+        .unwrap();
     let height = 1.5;
     // Looking straight down from 1.5 m: optical axis −z.
-    let pose = Pose::new(glam::DQuat::from_rotation_x(std::f64::consts::PI), DVec3::new(0.0, 0.0, height));
+    let pose = Pose::new(
+        glam::DQuat::from_rotation_x(std::f64::consts::PI),
+        DVec3::new(0.0, 0.0, height),
+    );
     let gpu_scene = renderer.upload(&scene).unwrap();
     let frame = renderer
-        .render(&gpu_scene, &scene, 0.0, &[View {
-            camera: &camera,
-            camera_to_world: pose,
-        }])
+        .render(
+            &gpu_scene,
+            &scene,
+            0.0,
+            &[View {
+                camera: &camera,
+                camera_to_world: pose,
+            }],
+        )
         .unwrap()
         .remove(0);
     let mut checked = 0;
@@ -65,7 +79,11 @@ fn an_opengl_adapter_renders_the_exact_answer_or_is_refused() {
             }
             let i = frame.index(u, v);
             let exact = height / -d.z;
-            assert!(frame.valid[i], "{}: pixel ({u}, {v}) misses the ground", renderer.adapter());
+            assert!(
+                frame.valid[i],
+                "{}: pixel ({u}, {v}) misses the ground",
+                renderer.adapter()
+            );
             assert!((frame.distance[i] as f64 - exact).abs() <= 1e-4 * exact);
             checked += 1;
         }

@@ -38,5 +38,13 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     if report.problems.len() > args.max_problems {
         eprintln!("... and {} more", report.problems.len() - args.max_problems);
     }
+    if report.summary.is_some() {
+        // The frames named above (damaged, edited, degenerate or missing files) are not complete
+        // to `generate`, which renders exactly those again.
+        eprintln!(
+            "to repair: run the same `svdist generate` (config, seed, --out {}) again; it rewrites the frames named above",
+            args.dir.display()
+        );
+    }
     anyhow::bail!("{}: {} problems", args.dir.display(), report.problems.len())
 }
