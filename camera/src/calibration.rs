@@ -86,7 +86,8 @@ impl Calibration {
         })
     }
 
-    /// WoodScape's layout: keys sorted, four-space indentation.
+    /// WoodScape's layout: keys sorted, two-space indentation (as its published
+    /// `scripts/calibration/front.json`), a final newline.
     pub fn to_json(&self) -> String {
         let mut intrinsic = Map::new();
         let m = self.camera.model();
@@ -110,7 +111,7 @@ impl Calibration {
         root.insert("intrinsic".into(), Value::Object(intrinsic));
         root.insert("name".into(), Value::from(self.name.clone()));
         let mut out = Vec::new();
-        let formatter = serde_json::ser::PrettyFormatter::with_indent(b"    ");
+        let formatter = serde_json::ser::PrettyFormatter::with_indent(b"  ");
         let mut ser = serde_json::Serializer::with_formatter(&mut out, formatter);
         serde::Serialize::serialize(&Value::Object(root), &mut ser).expect("a JSON value always serialises");
         out.push(b'\n');

@@ -40,10 +40,22 @@ impl Spread {
         aspect_ratio: 0.04,
     };
 
+    /// WOODSCAPE with every lens's aspect ratio exactly 1: OmniDet's distortion LUT divides x by
+    /// the aspect ratio where the model multiplies, so only 1 projects the same in both (a 0.3 %
+    /// change moves a pixel up to 1.7 px).
+    pub const OMNIDET: Spread = Spread {
+        aspect_ratio: 0.0,
+        ..Spread::WOODSCAPE
+    };
+
+    /// The named spreads: `woodscape`, `wide`, `omnidet`.
+    pub const NAMES: [&str; 3] = ["woodscape", "wide", "omnidet"];
+
     pub fn preset(name: &str) -> Option<Spread> {
         match name {
             "woodscape" => Some(Spread::WOODSCAPE),
             "wide" => Some(Spread::WIDE),
+            "omnidet" => Some(Spread::OMNIDET),
             _ => None,
         }
     }

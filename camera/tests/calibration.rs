@@ -18,10 +18,14 @@ fn front_json_reads_and_writes_field_for_field() {
         cal.camera.intrinsics(),
         &Intrinsics::RadialPoly(RadialPoly::WOODSCAPE_FRONT)
     );
-    // Written back in WoodScape's own layout, byte for byte (the file was written by Python's
-    // json.dump(indent=4, sort_keys=True), as WoodScape's tools write it).
+    // Written back in WoodScape's own layout, byte for byte: keys sorted, two-space indent, as
+    // WoodScape's published scripts/calibration/front.json, whose first lines are these.
     let original = std::fs::read_to_string(&path).unwrap();
     assert_eq!(cal.to_json(), original);
+    assert!(
+        original.starts_with("{\n  \"extrinsic\": {\n    \"quaternion\": [\n      0.5942,\n"),
+        "{original}"
+    );
     let again = Calibration::from_json(&cal.to_json(), Path::new("again.json")).unwrap();
     assert_eq!(again, cal);
 }

@@ -72,6 +72,10 @@ pub struct GenerateConfig {
     pub render: RenderConfig,
     pub mounts: Mounts,
     pub scene: SceneOverrides,
+    /// Optional outputs; left out of the manifest while all are off, so that datasets without
+    /// them keep their bytes.
+    #[serde(default, skip_serializing_if = "OutputsConfig::is_default")]
+    pub outputs: OutputsConfig,
     /// Where the config was read from; not part of the dataset.
     #[serde(skip)]
     pub source: Source,
@@ -129,7 +133,7 @@ impl<'de> Deserialize<'de> for SpreadSpec {
             toml::Value::String(name) => Ok(SpreadSpec::Preset(name)),
             toml::Value::Table(t) => Spread::deserialize(t).map(SpreadSpec::Custom).map_err(D::Error::custom),
             other => Err(D::Error::custom(format!(
-                "expected \"woodscape\", \"wide\" or a table of spreads, got {other}"
+                "expected \"woodscape\", \"wide\", \"omnidet\" or a table of spreads, got {other}"
             ))),
         }
     }
@@ -173,6 +177,21 @@ impl RenderConfig {
     }
 }
 
+/// Files beyond WoodScape's, off by default.
+#[derive(Clone, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputsConfig {
+    /// Optical flow t → t ± 1 and scene flow t → t + 1 ([`crate::flow`]).
+    #[serde(default)]
+    pub flow: bool,
+}
+
+impl OutputsConfig {
+    pub fn is_default(&self) -> bool {
+        *self == OutputsConfig::default()
+    }
+}
+
 /// Per scene kind, keys that override the built-in scene config (or `file = "..."` to start
 /// from another file).
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
@@ -193,7 +212,7 @@ pub struct Overrides {
     pub frames: Option<i64>,
     /// `WxH`, e.g. `640x483`.
     pub resolution: Option<String>,
-    /// `woodscape` or `wide`.
+    /// `woodscape`, `wide` or `omnidet`.
     pub spread: Option<String>,
 }
 
@@ -417,7 +436,7 @@ impl GenerateConfig {
             DatasetError::config(
                 "config",
                 "lenses.spread",
-                "unknown spread; expected \"woodscape\", \"wide\" or a table",
+                "unknown spread; expected \"woodscape\", \"wide\", \"omnidet\" or a table",
             )
         })
     }
@@ -632,7 +651,7 @@ impl GenerateConfig {
             l.err(
                 "lenses.spread",
                 format!(
-                    "unknown spread {:?}; expected \"woodscape\", \"wide\" or a table",
+                    "unknown spread {:?}; expected \"woodscape\", \"wide\", \"omnidet\" or a table",
                     self.lenses.spread
                 ),
             )
@@ -759,7 +778,7 @@ fn apply_overrides(layers: &mut Layers, o: &Overrides) -> Result<()> {
             return Err(DatasetError::config(
                 "--spread",
                 "lenses.spread",
-                format!("unknown spread `{s}`; expected woodscape or wide"),
+                format!("unknown spread `{s}`; expected woodscape, wide or omnidet"),
             ));
         }
         layers.set("lenses.spread", toml::Value::String(s.clone()), "--spread");
@@ -993,5 +1012,26 @@ mod tests {
         let c = GenerateConfig::load(Preset::Tiny, Some(&sub.join("data.toml")), &Overrides::default()).unwrap();
         let street = c.scene_config(SceneKind::Street).unwrap();
         assert_eq!(street.assets.folder, Some(sub.join("assets")));
+    }
+
+    #[test]
+    fn the_omnidet_spread_meets_omnidets_requirements() {
+        // OmniDet hard-codes 1280×966, needs twelve distinct lenses, and projects as the model
+        // does only at an aspect ratio of exactly 1.
+        let o = Overrides {
+            spread: Some("omnidet".into()),
+            ..Default::default()
+        };
+        let c = GenerateConfig::load(Preset::Default, None, &o).unwrap();
+        assert_eq!(c.resolution, [1280, 966]);
+        let sets = c.draw_lens_sets(&c.spread().unwrap()).unwrap();
+        assert!(sets.len() >= 12);
+        for (i, a) in sets.iter().enumerate() {
+            let svdist_camera::Intrinsics::RadialPoly(p) = a.camera.intrinsics() else {
+                panic!("lens set {i} is not WoodScape's model");
+            };
+            assert_eq!(p.aspect_ratio, 1.0, "lens set {i}");
+            assert!(sets[..i].iter().all(|b| b.camera != a.camera), "lens set {i} repeats one");
+        }
     }
 }

@@ -29,7 +29,7 @@ pub struct GenerateArgs {
     /// Image size, e.g. 640x483.
     #[arg(long, value_name = "WxH", allow_hyphen_values = true)]
     pub resolution: Option<String>,
-    /// Lens spread: `woodscape` or `wide`.
+    /// Lens spread: `woodscape`, `wide`, or `omnidet` (woodscape with aspect ratio exactly 1, as OmniDet needs).
     #[arg(long)]
     pub spread: Option<String>,
     /// Render only the i-th of n disjoint parts (0-based), e.g. 3/8.
