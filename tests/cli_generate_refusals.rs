@@ -1,6 +1,6 @@
-//! What `svdist generate` refuses, and that a refusal writes nothing: a GPU adapter that renders
-//! wrong, a folder of the user's own, sizes the adapter cannot bind, thread counts the machine
-//! cannot start, and scene assets that fail to load.
+//! What `svdist generate` refuses, and that a refusal writes nothing: a folder of the user's own,
+//! sizes the adapter cannot bind, thread counts the machine cannot start, and scene assets that
+//! fail to load; and that an OpenGL adapter either renders right or is refused.
 
 use std::path::Path;
 use std::process::Output;
@@ -18,24 +18,24 @@ fn assert_refused(out: &Output, needles: &[&str]) {
 }
 
 #[test]
-fn an_opengl_adapter_is_refused_and_nothing_is_written() {
-    // llvmpipe through OpenGL draws nothing (every pixel sky, none valid); before the self-check
-    // this run exited 0 with such a dataset.
+fn an_opengl_adapter_writes_a_dataset_that_inspect_passes() {
+    // llvmpipe through OpenGL once drew nothing (every pixel sky, none valid), and this run
+    // exited 0 with such a dataset, which inspect called ok. Now the adapter either passes the
+    // renderer's start-up self-check and renders right, or is refused before anything is written.
     let dir = scratch("gl");
     let out = dir.path().join("dataset");
-    let o = svdist_env(
-        &[
-            "generate",
-            "--preset",
-            "tiny",
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &[("WGPU_BACKEND", "gl")],
-    );
-    assert_refused(&o, &["mesa-vulkan-drivers"]);
-    assert!(!out.exists(), "a refused adapter wrote {}", out.display());
+    let out_arg = out.to_str().unwrap();
+    let gl = [("WGPU_BACKEND", "gl")];
+    let args = ["generate", "--preset", "tiny", "--sequences", "1", "--frames", "2", "--quiet", "--out", out_arg];
+    let o = svdist_env(&args, &gl);
+    if !o.status.success() {
+        assert_refused(&o, &["mesa-vulkan-drivers"]);
+        assert!(!out.exists(), "a refused adapter wrote {}", out.display());
+        return;
+    }
+    assert!(stderr(&o).contains("Gl)"), "rendered on OpenGL: {}", stderr(&o));
+    let inspected = svdist(&["inspect", out_arg]);
+    assert!(inspected.status.success(), "{}", stderr(&inspected));
 }
 
 #[test]

@@ -10,10 +10,18 @@ distance over valid pixels; the optimiser burn's Adam defaults (β 0.9/0.999, ε
 
 Run alone: `python3 bench/torch/svdistnet.py --threads 2` prints a JSON report like
 `train_step`'s; bench/torch/compare.py runs both side by side.
+
+`load_svdist(path)` builds the network a svdist `model.safetensors` describes in its metadata
+(`svdist.model_config`, `svdist.input`, `svdist.output`) and loads its weights, in eval mode
+(batch norm on its running statistics, as svdist's inference); bench/torch/load_svdist.py checks
+it against burn's output. Mirrored: the ResNet encoder, the distance decoder, the semantic
+decoder, every camera input (`none` zeroes the camera channels, as svdist does); not mirrored:
+SAN's encoder and the semantically guided (pixel-adaptive) decoder.
 """
 
 import argparse
 import json
+import re
 import statistics
 import time
 
@@ -25,6 +33,7 @@ CT_CHANNELS = 6
 MIN_DISTANCE = 0.1
 MAX_DISTANCE = 100.0
 LOGIT_OFFSET = -3.0
+CLASSES = 10
 
 
 def widths(c):
@@ -119,17 +128,147 @@ class Decoder(nn.Module):
 
 
 class DistanceNet(nn.Module):
-    def __init__(self, base=16, blocks=(1, 1, 1, 1)):
+    """`camera_input`: svdist's `model.camera_input`; with "none" the camera channels are zeroed,
+    whatever is passed. `semantic`: a semantic decoder (CLASSES logits) beside the distance one."""
+
+    def __init__(self, base=16, blocks=(1, 1, 1, 1), camera_input="ct", semantic=False,
+                 min_distance=MIN_DISTANCE, max_distance=MAX_DISTANCE, logit_offset=LOGIT_OFFSET):
         super().__init__()
         self.encoder = ResnetEncoder(3, base, blocks)
         self.distance = Decoder(base, 1)
+        self.semantic = Decoder(base, CLASSES) if semantic else None
+        self.camera_tensor = camera_input != "none"
+        self.min_distance, self.max_distance, self.logit_offset = min_distance, max_distance, logit_offset
+
+    def forward_all(self, image, ct):
+        """(distance in metres [b, 1, h, w], class logits [b, CLASSES, h, w] or None)."""
+        h, w = image.shape[-2:]
+        if not self.camera_tensor:
+            ct = [torch.zeros_like(t) for t in ct]
+        feats = self.encoder(image, ct)
+        logit = self.distance(feats, ct)
+        sigma = torch.sigmoid(logit + self.logit_offset)
+        sigma = F.interpolate(sigma, size=(h, w), mode="bilinear", align_corners=True)
+        distance = sigma * (self.max_distance - self.min_distance) + self.min_distance
+        semantic = None
+        if self.semantic is not None:
+            semantic = F.interpolate(self.semantic(feats, ct), size=(h, w), mode="bilinear", align_corners=True)
+        return distance, semantic
 
     def forward(self, image, ct):
-        h, w = image.shape[-2:]
-        logit = self.distance(self.encoder(image, ct), ct)
-        sigma = torch.sigmoid(logit + LOGIT_OFFSET)
-        sigma = F.interpolate(sigma, size=(h, w), mode="bilinear", align_corners=True)
-        return sigma * (MAX_DISTANCE - MIN_DISTANCE) + MIN_DISTANCE
+        return self.forward_all(image, ct)[0]
+
+
+# svdist's safetensors metadata keys (trainer/src/checkpoint.rs).
+META_MODEL_CONFIG = "svdist.model_config"
+META_INPUT = "svdist.input"
+META_OUTPUT = "svdist.output"
+META_VERSION = "svdist.metadata_version"
+
+# Names of weights written before svdist's encoder and decoders were modules of their own (svdist
+# 0.1), as trainer/src/training.rs's `legacy_names` reads them.
+LEGACY_NAMES = [
+    (r"^stem\.", "encoder.Resnet.stem."),
+    (r"^stages\.", "encoder.Resnet.stages."),
+    (r"^decoder\.(\d+)\.up\.", r"distance.blocks.\1.up."),
+    (r"^decoder\.(\d+)\.fuse\.", r"distance.blocks.\1.fuse.Conv."),
+    (r"^head\.", "distance.head."),
+]
+
+
+def torch_name(name):
+    """The name in DistanceNet's state_dict of a svdist (burn) weight. burn's Conv2d weight is
+    [out, in, kh, kw] as torch's, so no tensor is transposed; batch norm's gamma and beta are
+    torch's weight and bias, its running_mean and running_var keep their names; enum variants
+    (`Resnet`, `Conv`) are path segments in burn and not in the mirror."""
+    for pattern, replacement in LEGACY_NAMES:
+        name = re.sub(pattern, replacement, name)
+    if name.startswith("encoder.San."):
+        raise NotImplementedError("SAN's encoder is not mirrored in PyTorch")
+    if ".fuse.Pac." in name:
+        raise NotImplementedError("the semantically guided (pixel-adaptive) decoder is not mirrored in PyTorch")
+    name = name.replace("encoder.Resnet.", "encoder.", 1).replace(".fuse.Conv.", ".fuse.")
+    return re.sub(r"\.bn\.gamma$", ".bn.weight", re.sub(r"\.bn\.beta$", ".bn.bias", name))
+
+
+def read_metadata(path):
+    """svdist's metadata of a model.safetensors: {"model_config", "input", "output"} (parsed
+    JSON), or None for a file written before svdist stored it."""
+    from safetensors import safe_open
+
+    with safe_open(str(path), framework="pt") as f:
+        meta = f.metadata() or {}
+    if META_MODEL_CONFIG not in meta:
+        return None
+    return {
+        "model_config": json.loads(meta[META_MODEL_CONFIG]),
+        "input": json.loads(meta[META_INPUT]),
+        "output": json.loads(meta[META_OUTPUT]),
+        "version": meta.get(META_VERSION),
+    }
+
+
+def build_from_config(config, output=None):
+    """The DistanceNet of a svdist model config (`svdist.model_config`, or config.json's
+    `train.model`); `output`: `svdist.output` (the distance range; svdist's constants without)."""
+    if config.get("encoder", "resnet") != "resnet":
+        raise NotImplementedError("SAN's encoder is not mirrored in PyTorch")
+    if config.get("guidance", False):
+        raise NotImplementedError("the semantically guided (pixel-adaptive) decoder is not mirrored in PyTorch")
+    output = output or {}
+    return DistanceNet(
+        base=config.get("base_channels", 16),
+        blocks=config.get("blocks", [1, 1, 1, 1]),
+        camera_input=config.get("camera_input", "ct"),
+        semantic=config.get("semantic", False),
+        min_distance=output.get("min_distance", MIN_DISTANCE),
+        max_distance=output.get("max_distance", MAX_DISTANCE),
+        logit_offset=output.get("logit_offset", LOGIT_OFFSET),
+    )
+
+
+def load_svdist(path, config=None, device="cpu"):
+    """(model in eval mode, metadata) from a svdist `model.safetensors`. The network is built from
+    the file's metadata; `config` (a model config dict, e.g. config.json's `train.model`) is
+    needed only for files without it. Every weight must find its place and every place a weight
+    (batch norm's num_batches_tracked aside, which svdist has not), shapes included."""
+    from safetensors.torch import load_file
+
+    meta = read_metadata(path)
+    if config is None:
+        if meta is None:
+            raise ValueError(f"{path}: no svdist metadata (written before svdist stored it); pass "
+                             "config= (the run's config.json, key train.model)")
+        config = meta["model_config"]
+    model = build_from_config(config, meta["output"] if meta else None)
+    state = {torch_name(k): v for k, v in load_file(str(path)).items()}
+    missing, unexpected = model.load_state_dict(state, strict=False)
+    missing = [m for m in missing if not m.endswith("num_batches_tracked")]
+    if missing or unexpected:
+        raise ValueError(f"{path}: not the network its config describes: missing {missing}, unexpected {unexpected}")
+    return model.to(device).eval(), meta
+
+
+class OnnxDistance(nn.Module):
+    """The network with its five camera scales as separate inputs (ONNX takes tensors, not lists)."""
+
+    def __init__(self, net):
+        super().__init__()
+        self.net = net
+
+    def forward(self, image, ct0, ct1, ct2, ct3, ct4):
+        return self.net(image, [ct0, ct1, ct2, ct3, ct4])
+
+
+def export_onnx(model, path, width, height, batch=1, **kwargs):
+    """Writes the network as ONNX: inputs `image` [b, 3, h, w] and `ct0` … `ct4` [b, 6, h/2^k,
+    w/2^k], output `distance` [b, 1, h, w] in metres. Extra keyword arguments go to
+    torch.onnx.export."""
+    image = torch.zeros(batch, 3, height, width)
+    ct = tuple(torch.zeros(batch, CT_CHANNELS, height >> k, width >> k) for k in range(5))
+    torch.onnx.export(OnnxDistance(model.eval()).eval(), (image, *ct), str(path),
+                      input_names=["image"] + [f"ct{k}" for k in range(5)], output_names=["distance"],
+                      **kwargs)
 
 
 def log_l1(pred, target, valid):

@@ -14,11 +14,15 @@ pub struct Gpu {
 }
 
 impl Gpu {
-    /// Every adapter present (as `WGPU_BACKEND` and friends allow), best first: the one wgpu
+    /// Every adapter present (of `backends`, else as `WGPU_BACKEND` and friends allow), best first: the one wgpu
     /// itself would pick, then GPUs before software devices and Vulkan, Metal and DirectX 12
     /// before OpenGL. The renderer takes the first that passes its self-check.
-    pub fn adapters() -> Result<Vec<wgpu::Adapter>, RenderError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    pub fn adapters(backends: Option<wgpu::Backends>) -> Result<Vec<wgpu::Adapter>, RenderError> {
+        let mut descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        if let Some(b) = backends {
+            descriptor.backends = b;
+        }
+        let instance = wgpu::Instance::new(descriptor);
         let preferred = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
             ..Default::default()

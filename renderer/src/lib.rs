@@ -23,3 +23,5 @@ pub use gpu::Gpu;
 pub use renderer::{Renderer, View};
 pub use scene_gpu::GpuScene;
 pub use settings::RenderSettings;
+/// Which graphics APIs a renderer may use (`Renderer::on`).
+pub use wgpu::Backends;

@@ -163,7 +163,18 @@ fn srgb_table() -> [[f32; 4]; 64] {
 }
 
 impl Renderer {
+    /// A renderer on the best adapter that passes the start-up self-check (`WGPU_BACKEND` may
+    /// restrict the backends).
     pub fn new(settings: RenderSettings) -> Result<Renderer, RenderError> {
+        Renderer::with(None, settings)
+    }
+
+    /// A renderer on an adapter of these backends only (tests run the same cases on each).
+    pub fn on(backends: wgpu::Backends, settings: RenderSettings) -> Result<Renderer, RenderError> {
+        Renderer::with(Some(backends), settings)
+    }
+
+    fn with(backends: Option<wgpu::Backends>, settings: RenderSettings) -> Result<Renderer, RenderError> {
         if !(1..=MAX_SAMPLES).contains(&settings.color_samples) {
             return Err(RenderError::Settings(format!(
                 "color_samples must be 1..={MAX_SAMPLES}, got {}",
@@ -182,7 +193,7 @@ impl Renderer {
             )));
         }
         let mut tried = Vec::new();
-        for adapter in Gpu::adapters()? {
+        for adapter in Gpu::adapters(backends)? {
             let name = gpu::describe(&adapter.get_info());
             let built = Gpu::open(&adapter).and_then(|gpu| Renderer::build(settings, gpu));
             let checked = built.map_err(|e| e.to_string()).and_then(|mut renderer| {
@@ -764,9 +775,12 @@ impl Renderer {
         }
         let device = &self.gpu.device;
         let capacity = face_size;
+        // One row more than a face needs: wgpu's OpenGL backend makes every square texture
+        // with a multiple of six layers a cube-map array, which then reads back as zeros through
+        // the resolve's 2-D array binding (an empty visibility buffer, every pixel sky).
         let size = wgpu::Extent3d {
             width: capacity,
-            height: capacity,
+            height: capacity + 1,
             depth_or_array_layers: 2 * FACES,
         };
         let visibility = device.create_texture(&wgpu::TextureDescriptor {

@@ -321,11 +321,24 @@ fn linear_to_srgb(c: f32) -> f32 {
     return 1.055 * pow(x, 1.0 / 2.4) - 0.055;
 }
 
+// i mod n in [0, n) (repeat wrap) without `%` on a negative operand, which WGSL defines but
+// GLSL leaves undefined: on OpenGL adapters it picked wrong texels at every left and top edge.
+fn wrap(i: i32, n: i32) -> i32 {
+    var r = i - i32(floor(f32(i) / f32(n))) * n;
+    if (r < 0) {
+        r += n;
+    }
+    if (r >= n) {
+        r -= n;
+    }
+    return r;
+}
+
 fn texel(m: Material, x: i32, y: i32) -> vec4<f32> {
     let w = i32(m.width);
     let h = i32(m.height);
-    let xi = ((x % w) + w) % w;
-    let yi = ((y % h) + h) % h;
+    let xi = wrap(x, w);
+    let yi = wrap(y, h);
     let p = texels[m.texel_offset + u32(yi * w + xi)];
     return vec4(decode(p & 0xffu), decode((p >> 8u) & 0xffu), decode((p >> 16u) & 0xffu), f32(p >> 24u) / 255.0);
 }

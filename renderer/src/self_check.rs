@@ -18,10 +18,14 @@ const CLASS: SemanticClass = SemanticClass::Curb;
 const COLOUR: [u8; 4] = [200, 40, 120, 255];
 
 /// Renders the camera off-centre inside a closed box (all six cube faces, since the lens sees
-/// beyond 125.26°) and compares every pixel with the ray-box distance, class and instance.
+/// beyond 125.26°) and compares every pixel with the ray-box distance, class, instance and the
+/// box's unshaded colour.
 pub(crate) fn check(renderer: &mut Renderer) -> Result<(), String> {
     let half = HALF_IN_NEARS * renderer.settings().near;
     let mut scene = Scene::empty();
+    // Unshaded, so that every pixel's colour is the texture's, exactly.
+    scene.lighting.ambient = [1.0; 3];
+    scene.lighting.sun_color = [0.0; 3];
     let size = Vec3::splat(2.0 * half as f32);
     let instance = scene.add_object(
         Mesh::cuboid(size).flipped(),
@@ -60,7 +64,6 @@ pub(crate) fn check(renderer: &mut Renderer) -> Result<(), String> {
         )
         .map_err(|e| e.to_string())?
         .remove(0);
-    let mut coloured = 0;
     let mut seen = 0;
     for v in 0..frame.height {
         for u in 0..frame.width {
@@ -94,16 +97,17 @@ pub(crate) fn check(renderer: &mut Renderer) -> Result<(), String> {
                     CLASS.id()
                 ));
             }
-            // The box is purple (red above blue) and the sky blue, whatever the shading.
-            if frame.rgb[3 * i] > frame.rgb[3 * i + 2] {
-                coloured += 1;
+            let rgb = &frame.rgb[3 * i..3 * i + 3];
+            if rgb.iter().zip(COLOUR).any(|(&got, want)| got.abs_diff(want) > 1) {
+                return Err(format!(
+                    "pixel ({u}, {v}): colour {rgb:?}, the box's unshaded colour is {:?}",
+                    &COLOUR[..3]
+                ));
             }
         }
     }
-    if seen == 0 || coloured * 2 < seen {
-        return Err(format!(
-            "only {coloured} of {seen} pixels that see the purple box are purple"
-        ));
+    if seen == 0 {
+        return Err("no pixel of the check's lens sees anything".into());
     }
     Ok(())
 }

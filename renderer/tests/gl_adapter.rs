@@ -1,6 +1,6 @@
-//! Every adapter renders right or is refused. Mesa's llvmpipe through OpenGL compiles every
-//! shader and then draws nothing; without the start-up self-check it wrote datasets of sky with
-//! exit code 0. (Its own test binary: the environment variable would leak into other tests.)
+//! Every adapter renders right or is refused, chosen as a user chooses it (`WGPU_BACKEND=gl`).
+//! Mesa's llvmpipe through OpenGL once drew nothing, and svdist wrote datasets of sky with exit
+//! code 0. (Its own test binary: the environment variable would leak into other tests.)
 
 use glam::{DVec2, DVec3};
 use svdist_camera::{Camera, Pose, RadialPoly};

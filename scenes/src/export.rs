@@ -1,6 +1,8 @@
 //! The scene at time t as one binary glTF: one node per instance under a root node that turns
-//! svdist's z-up world into glTF's y-up, extras with the semantic class and instance id, and
-//! textures embedded as PNG, so that Blender or any glTF viewer opens it.
+//! svdist's z-up world into glTF's y-up, extras with the semantic class and instance id on both
+//! the node and its mesh (each instance has a mesh of its own; instances of the same geometry
+//! share its accessors), and textures embedded as PNG, so that Blender, trimesh or any glTF
+//! viewer opens it.
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
@@ -163,6 +165,22 @@ fn find_null(v: &serde_json::Value, at: &mut String) -> bool {
     }
 }
 
+/// What every instance's node and mesh carry in `extras`: its semantic class (by name and
+/// WoodScape id), its instance id (the value of its pixels in the instance maps), whether it
+/// moves, and `ego_body` on the ego car's own body.
+fn instance_extras(scene: &Scene, inst: &crate::scene::Instance) -> serde_json::Value {
+    let mut extras = js!({
+        "class": inst.class.name(),
+        "class_id": inst.class.id(),
+        "instance_id": inst.id,
+        "moving": !inst.motion.is_static(),
+    });
+    if scene.ego.body < scene.instances.len() && std::ptr::eq(&scene.instances[scene.ego.body], inst) {
+        extras["ego_body"] = js!(true);
+    }
+    extras
+}
+
 /// Builds the .glb bytes of the scene at time t. Refuses (naming what) a time beyond
 /// ±[`MAX_EXPORT_TIME`] and any number that would not be finite in the file.
 pub fn export_glb_bytes(scene: &Scene, t: f64) -> std::result::Result<Vec<u8>, String> {
@@ -232,13 +250,16 @@ pub fn export_glb_bytes(scene: &Scene, t: f64) -> std::result::Result<Vec<u8>, S
         used_mat.insert(m, idx);
     }
 
-    // One glTF mesh per (mesh, material) pair that instances use.
-    let mut gl_mesh: HashMap<(usize, usize), json::Index<json::Mesh>> = HashMap::new();
+    // The geometry of each (mesh, material) pair that instances use is written once; every
+    // instance gets a glTF mesh of its own over those accessors, so that the mesh, too, can carry
+    // the instance's extras (trimesh keeps mesh extras as `geometry[name].metadata` but not node
+    // extras; Blender keeps both).
+    let mut geometry: HashMap<(usize, usize), json::mesh::Primitive> = HashMap::new();
     let mut nodes = Vec::new();
     for inst in &scene.instances {
         let key = (inst.mesh, inst.material);
-        let mesh_index = match gl_mesh.get(&key) {
-            Some(m) => *m,
+        let primitive = match geometry.get(&key) {
+            Some(p) => p.clone(),
             None => {
                 let mesh = &scene.meshes[inst.mesh];
                 let [lo, hi] = mesh.bounds().unwrap_or([glam::Vec3::ZERO; 2]);
@@ -293,37 +314,31 @@ pub fn export_glb_bytes(scene: &Scene, t: f64) -> std::result::Result<Vec<u8>, S
                     json::accessor::Type::Scalar,
                     None,
                 );
-                let m = root.push(json::Mesh {
+                let p = json::mesh::Primitive {
+                    attributes,
                     extensions: None,
                     extras: None,
-                    name: Some(format!("mesh{}", inst.mesh)),
-                    primitives: vec![json::mesh::Primitive {
-                        attributes,
-                        extensions: None,
-                        extras: None,
-                        indices: Some(ia),
-                        material: Some(used_mat[&inst.material]),
-                        mode: Valid(json::mesh::Mode::Triangles),
-                        targets: None,
-                    }],
-                    weights: None,
-                });
-                gl_mesh.insert(key, m);
-                m
+                    indices: Some(ia),
+                    material: Some(used_mat[&inst.material]),
+                    mode: Valid(json::mesh::Mode::Triangles),
+                    targets: None,
+                };
+                geometry.insert(key, p.clone());
+                p
             }
         };
+        let extras = instance_extras(scene, inst);
+        let mesh_index = root.push(json::Mesh {
+            extensions: None,
+            extras: raw(extras.clone()),
+            // Named after the instance, as its node is: trimesh keys `Scene.geometry` by it.
+            name: Some(inst.name.clone()),
+            primitives: vec![primitive],
+            weights: None,
+        });
         let pose = inst.motion.pose_at(t);
         let q = pose.rotation;
         let tr = pose.translation;
-        let mut extras = js!({
-            "class": inst.class.name(),
-            "class_id": inst.class.id(),
-            "instance_id": inst.id,
-            "moving": !inst.motion.is_static(),
-        });
-        if scene.ego.body < scene.instances.len() && std::ptr::eq(&scene.instances[scene.ego.body], inst) {
-            extras["ego_body"] = js!(true);
-        }
         nodes.push(root.push(json::Node {
             name: Some(inst.name.clone()),
             mesh: Some(mesh_index),

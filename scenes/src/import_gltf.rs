@@ -1,5 +1,6 @@
 //! glTF 2.0 import (.gltf with external or embedded buffers, and .glb): meshes under the node
-//! hierarchy, base colour factor and texture, classes from node extras or name patterns.
+//! hierarchy, base colour factor and texture, classes from node extras, mesh extras or name
+//! patterns.
 //!
 //! Buffers and images are loaded here rather than through `gltf::import` so that a missing or
 //! broken file is reported by its own name.
@@ -129,6 +130,8 @@ struct Ctx<'a> {
     textures: Vec<Texture>,
     /// glTF image index → index in `textures`.
     texture_of_image: HashMap<usize, usize>,
+    /// glTF mesh index → how many nodes use it.
+    mesh_users: Vec<usize>,
     parts: Vec<ImportedPart>,
 }
 
@@ -241,8 +244,12 @@ fn import_bytes(bytes: &[u8], path: &Path, options: &ImportOptions) -> Result<Im
         images: vec![None; n_images],
         textures: Vec::new(),
         texture_of_image: HashMap::new(),
+        mesh_users: vec![0; gltf.document.meshes().count()],
         parts: Vec::new(),
     };
+    for m in gltf.document.nodes().filter_map(|n| n.mesh()) {
+        ctx.mesh_users[m.index()] += 1;
+    }
     for img in gltf.document.images() {
         let (data, file) = match img.source() {
             gltf::image::Source::View { view, .. } => {
@@ -309,18 +316,18 @@ struct NodeInfo {
     ego_body: bool,
 }
 
-fn node_info(ctx: &Ctx, node: &gltf::Node) -> Result<NodeInfo> {
+/// What an element's extras say (svdist's export keys); `what` names the element in errors.
+fn extras_info(ctx: &Ctx, extras: &gltf::json::Extras, what: &str) -> Result<NodeInfo> {
     let mut info = NodeInfo::default();
-    let Some(Value::Object(x)) = extras_of(node.extras()) else {
+    let Some(Value::Object(x)) = extras_of(extras) else {
         return Ok(info);
     };
-    let node_name = node.name().unwrap_or("");
     if let Some(v) = x.get("class") {
         let name = v.as_str().unwrap_or("");
         info.class = Some(SemanticClass::from_name(name).ok_or_else(|| SceneError::UnknownClass {
             path: ctx.path.to_path_buf(),
             name: v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string()),
-            context: format!("extras of node {} `{node_name}`", node.index()),
+            context: format!("extras of {what}"),
         })?);
     } else if let Some(id) = x.get("class_id").and_then(Value::as_u64) {
         info.class =
@@ -331,7 +338,7 @@ fn node_info(ctx: &Ctx, node: &gltf::Node) -> Result<NodeInfo> {
                     .ok_or_else(|| SceneError::UnknownClass {
                         path: ctx.path.to_path_buf(),
                         name: id.to_string(),
-                        context: format!("class_id in extras of node {} `{node_name}`", node.index()),
+                        context: format!("class_id in extras of {what}"),
                     })?,
             );
     }
@@ -339,6 +346,25 @@ fn node_info(ctx: &Ctx, node: &gltf::Node) -> Result<NodeInfo> {
         info.instance_id = u16::try_from(id).ok().filter(|&i| i > 0);
     }
     info.ego_body = x.get("ego_body").and_then(Value::as_bool).unwrap_or(false);
+    Ok(info)
+}
+
+fn node_info(ctx: &Ctx, node: &gltf::Node) -> Result<NodeInfo> {
+    let node_name = node.name().unwrap_or("");
+    extras_info(ctx, node.extras(), &format!("node {} `{node_name}`", node.index()))
+}
+
+/// What a node's mesh's extras say, for what the node's own extras leave out (a file whose
+/// node extras were dropped, as trimesh drops them when it writes a scene back). The instance
+/// id and ego flag count only where the mesh is the node's alone: a mesh instanced by several
+/// nodes cannot name one instance.
+fn mesh_info(ctx: &Ctx, mesh: &gltf::Mesh) -> Result<NodeInfo> {
+    let mesh_name = mesh.name().unwrap_or("");
+    let mut info = extras_info(ctx, mesh.extras(), &format!("mesh {} `{mesh_name}`", mesh.index()))?;
+    if ctx.mesh_users.get(mesh.index()).copied().unwrap_or(0) > 1 {
+        info.instance_id = None;
+        info.ego_body = false;
+    }
     Ok(info)
 }
 
@@ -366,9 +392,16 @@ fn walk(
             format!("node {} has a non-finite transform", node.index()),
         ));
     }
-    let info = node_info(ctx, &node)?;
+    let mut info = node_info(ctx, &node)?;
     let class_here = info.class.or(inherited);
     if let Some(mesh) = node.mesh() {
+        let from_mesh = mesh_info(ctx, &mesh)?;
+        if info.instance_id.is_none() {
+            info.instance_id = from_mesh.instance_id;
+        }
+        info.ego_body |= from_mesh.ego_body;
+        // The node's own class first, then its mesh's, then what the node inherits.
+        let class_here = info.class.or(from_mesh.class).or(inherited);
         let node_name = node
             .name()
             .map(str::to_string)

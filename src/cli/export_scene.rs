@@ -1,5 +1,6 @@
 //! `svdist export-scene`: a generated scene at one instant as a .glb, to look at in Blender or
-//! any glTF viewer (nodes carry their semantic class and instance id in `extras`).
+//! any glTF viewer (each instance's node and its mesh carry its semantic class and instance id in
+//! `extras`; trimesh keeps only the mesh's).
 
 use std::path::PathBuf;
 

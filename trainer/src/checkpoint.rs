@@ -7,6 +7,11 @@
 //!
 //! Checkpoints written before the sums existed (no `checksums.json`, and a `latest.json` without
 //! `"checksums": true`) still load, unverified, with a note on stderr.
+//!
+//! `model.safetensors` carries in its `__metadata__` what rebuilds the network elsewhere
+//! ([`ModelMetadata`]: the model config, the input size and normalisation, the output's range),
+//! so that `bench/torch/svdistnet.py` loads it into PyTorch without the run folder. Files written
+//! before it existed have none, and still load.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -17,7 +22,9 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use svdist_camera::write_atomic;
 
+use crate::data::normalise;
 use crate::error::TrainError;
+use crate::model::{CLASSES, CT_CHANNELS, LOGIT_OFFSET, MAX_DISTANCE, MIN_DISTANCE, ModelConfig, SIZE_MULTIPLE};
 
 /// The weights, for other tools.
 pub const MODEL_SAFETENSORS: &str = "model.safetensors";
@@ -338,6 +345,132 @@ pub fn canonical_safetensors(bytes: &[u8]) -> Result<Vec<u8>, String> {
     out.extend_from_slice(&text);
     out.extend_from_slice(&bytes[end..]);
     Ok(out)
+}
+
+/// safetensors `__metadata__` key: the model config as JSON, in the form of `config.json`'s
+/// `train.model` (`ModelConfig`'s serde form).
+pub const META_MODEL_CONFIG: &str = "svdist.model_config";
+/// safetensors `__metadata__` key: the input the network was trained at ([`InputSpec`], JSON).
+pub const META_INPUT: &str = "svdist.input";
+/// safetensors `__metadata__` key: what the network returns ([`OutputSpec`], JSON).
+pub const META_OUTPUT: &str = "svdist.output";
+/// safetensors `__metadata__` key: the version of svdist's keys ([`METADATA_VERSION`]).
+pub const META_VERSION: &str = "svdist.metadata_version";
+pub const METADATA_VERSION: &str = "1";
+
+/// The network's input: the size it was trained at (any multiple of `size_multiple` runs), the
+/// image's normalisation (`(rgb / 255 − mean) / std`, channels R, G, B, layout NCHW) and the camera
+/// input: `camera_channels` channels at `camera_scales` scales, scale k at 1/2^k of the size.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputSpec {
+    pub width: u32,
+    pub height: u32,
+    pub size_multiple: u32,
+    pub image_channels: usize,
+    pub image_mean: f32,
+    pub image_std: f32,
+    pub camera_channels: usize,
+    pub camera_scales: usize,
+}
+
+/// The network's output: distance in metres, `min + (max − min)·sigmoid(logit + logit_offset)`,
+/// upsampled bilinearly to the input size; and `semantic_classes` class logits where the network
+/// has a semantic decoder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    pub min_distance: f32,
+    pub max_distance: f32,
+    pub logit_offset: f64,
+    pub semantic_classes: Option<usize>,
+}
+
+/// What `model.safetensors` says about the network in its metadata: enough to rebuild it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelMetadata {
+    pub model: ModelConfig,
+    pub input: InputSpec,
+    pub output: OutputSpec,
+}
+
+impl ModelMetadata {
+    /// The metadata of a network of config `model` trained at `width`×`height`.
+    pub fn new(model: &ModelConfig, width: u32, height: u32) -> Self {
+        // The normalisation as the data loader applies it: black and white give −mean/std and
+        // (1 − mean)/std.
+        let [black, white] = [0u8, 255].map(|v| normalise(&[v; 3], 1, 1)[0]);
+        let image_std = 1.0 / (white - black);
+        ModelMetadata {
+            model: model.clone(),
+            input: InputSpec {
+                width,
+                height,
+                size_multiple: SIZE_MULTIPLE,
+                image_channels: 3,
+                image_mean: -black * image_std,
+                image_std,
+                camera_channels: CT_CHANNELS,
+                camera_scales: crate::camera_input::SCALES,
+            },
+            output: OutputSpec {
+                min_distance: MIN_DISTANCE,
+                max_distance: MAX_DISTANCE,
+                logit_offset: LOGIT_OFFSET,
+                semantic_classes: model.semantic.then_some(CLASSES),
+            },
+        }
+    }
+
+    /// The `__metadata__` entries (key, JSON text).
+    pub fn entries(&self) -> Vec<(&'static str, String)> {
+        fn text<T: Serialize>(v: &T) -> String {
+            serde_json::to_string(v).expect("plain data serialises")
+        }
+        vec![
+            (META_MODEL_CONFIG, text(&self.model)),
+            (META_INPUT, text(&self.input)),
+            (META_OUTPUT, text(&self.output)),
+            (META_VERSION, METADATA_VERSION.to_owned()),
+        ]
+    }
+
+    /// The metadata of a safetensors file's bytes: `None` for a file without svdist's keys (one
+    /// written before they existed), an error for keys that do not parse.
+    pub fn from_safetensors(bytes: &[u8]) -> Result<Option<ModelMetadata>, String> {
+        let meta = safetensors_metadata(bytes)?;
+        let Some(model) = meta.get(META_MODEL_CONFIG) else {
+            return Ok(None);
+        };
+        let get = |key: &str| {
+            meta.get(key)
+                .ok_or_else(|| format!("`{key}` is missing from the metadata"))
+        };
+        let bad = |key: &str, e: serde_json::Error| format!("metadata `{key}`: {e}");
+        let model: ModelConfig = serde_json::from_str(model).map_err(|e| bad(META_MODEL_CONFIG, e))?;
+        model
+            .check()
+            .map_err(|e| format!("metadata `{META_MODEL_CONFIG}`: {e}"))?;
+        Ok(Some(ModelMetadata {
+            model,
+            input: serde_json::from_str(get(META_INPUT)?).map_err(|e| bad(META_INPUT, e))?,
+            output: serde_json::from_str(get(META_OUTPUT)?).map_err(|e| bad(META_OUTPUT, e))?,
+        }))
+    }
+}
+
+/// The `__metadata__` map of a safetensors file's bytes (empty where it has none).
+pub fn safetensors_metadata(bytes: &[u8]) -> Result<BTreeMap<String, String>, String> {
+    let bad = || "not a safetensors file".to_owned();
+    let len: [u8; 8] = bytes.get(..8).ok_or_else(bad)?.try_into().map_err(|_| bad())?;
+    let n = usize::try_from(u64::from_le_bytes(len)).map_err(|_| bad())?;
+    let header = bytes.get(8..8usize.checked_add(n).ok_or_else(bad)?).ok_or_else(bad)?;
+    let mut map: BTreeMap<String, serde_json::Value> =
+        serde_json::from_slice(header).map_err(|e| format!("a safetensors header that is not JSON: {e}"))?;
+    match map.remove("__metadata__") {
+        Some(meta) => serde_json::from_value(meta).map_err(|e| format!("safetensors metadata: {e}")),
+        None => Ok(BTreeMap::new()),
+    }
 }
 
 /// A burnpack file (burn's records) in a canonical form: tensors in name order (the optimizer

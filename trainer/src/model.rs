@@ -28,7 +28,7 @@ pub const MAX_SAN_KERNEL: usize = 31;
 pub const CLASSES: usize = 10;
 /// A fixed offset on the output logit, so that an untrained network starts near 5 m (σ ≈ 0.047)
 /// rather than at the range's middle, 50 m, which no surround-view scene is.
-const LOGIT_OFFSET: f64 = -3.0;
+pub const LOGIT_OFFSET: f64 = -3.0;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

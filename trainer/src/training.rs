@@ -19,8 +19,9 @@ use svdist_camera::write_atomic;
 use svdist_datasets::{Dataset, DiskSource, Filter, LoadOptions, SampleSource, Split};
 
 use crate::checkpoint::{
-    Checkpoint, MODEL_RECORD, MODEL_SAFETENSORS, OPTIMIZER_RECORD, POSE_SAFETENSORS, SequentialIds, canonical_pack,
-    canonical_safetensors, decode, newest_intact, remove_stale_temporaries, verify_file, write_checkpoint,
+    Checkpoint, MODEL_RECORD, MODEL_SAFETENSORS, ModelMetadata, OPTIMIZER_RECORD, POSE_SAFETENSORS, SequentialIds,
+    canonical_pack, canonical_safetensors, decode, newest_intact, remove_stale_temporaries, verify_file,
+    write_checkpoint,
 };
 use crate::data::{Item, batch, check_size};
 use crate::error::TrainError;
@@ -250,31 +251,50 @@ fn culprit<T: serde::de::DeserializeOwned>(root: &serde_json::Value, path: &mut 
     None
 }
 
-/// The bytes of a module as safetensors, in canonical order.
-fn safetensors_bytes<M: ModuleSnapshot>(module: &M, path: &Path) -> Result<Vec<u8>, TrainError> {
+/// The bytes of a module as safetensors with `metadata` added to burn's, in canonical order.
+fn safetensors_bytes<M: ModuleSnapshot>(
+    module: &M,
+    metadata: &[(&str, String)],
+    path: &Path,
+) -> Result<Vec<u8>, TrainError> {
     let failed = |message: String| TrainError::Checkpoint {
         path: path.to_owned(),
         message,
     };
     let mut store = SafetensorsStore::from_bytes(None);
+    for (key, value) in metadata {
+        store = store.metadata(*key, value.as_str());
+    }
     module.save_into(&mut store).map_err(|e| failed(e.to_string()))?;
     let bytes = store.get_bytes().map_err(|e| failed(e.to_string()))?;
     canonical_safetensors(&bytes).map_err(failed)
 }
 
+/// `model.safetensors`' bytes: the distance network's weights under burn's names, with the
+/// [`ModelMetadata`] of `config` (the network's config and input size) in `__metadata__`, in
+/// canonical order (the same network gives the same bytes). `path` names the file in errors.
+pub fn model_safetensors(net: &DistanceNet, config: &TrainConfig, path: &Path) -> Result<Vec<u8>, TrainError> {
+    let meta = ModelMetadata::new(&config.model, config.width, config.height);
+    safetensors_bytes(net, &meta.entries(), path)
+}
+
 fn save_checkpoint(
     run: &RunPaths,
     step: usize,
+    config: &TrainConfig,
     trainable: &Trainable,
     optimizer: &burn::optim::ModuleOptimizer,
 ) -> Result<(), TrainError> {
     let dir = run.checkpoint(step);
     let mut files = vec![(
         MODEL_SAFETENSORS,
-        safetensors_bytes(&trainable.net, &dir.join(MODEL_SAFETENSORS))?,
+        model_safetensors(&trainable.net, config, &dir.join(MODEL_SAFETENSORS))?,
     )];
     if let Some(pose) = &trainable.pose {
-        files.push((POSE_SAFETENSORS, safetensors_bytes(pose, &dir.join(POSE_SAFETENSORS))?));
+        files.push((
+            POSE_SAFETENSORS,
+            safetensors_bytes(pose, &[], &dir.join(POSE_SAFETENSORS))?,
+        ));
     }
     // burn's own format as well, of everything trained: it keeps the parameter ids that the
     // optimizer state is keyed by, so that a resumed run continues with its Adam moments
@@ -685,7 +705,7 @@ pub fn train_from(
             if done % config.checkpoint_every == 0 || done == config.steps {
                 append_log(&paths.metrics(), &log)?;
                 log.clear();
-                save_checkpoint(&paths, done, &model, &optimizer)?;
+                save_checkpoint(&paths, done, &config, &model, &optimizer)?;
             }
             bar.set_position(done as u64);
         }

@@ -102,6 +102,16 @@ fn encode_alone(data: &Path, out: &Path) -> Result<(f64, usize)> {
         )?;
         let instances = &s.instances.as_ref().context("instances")?.data;
         write_atomic(&path(FileKind::Instance), &writer::encode_gray16_png(w, h, instances))?;
+        // Motion is not in the decoded samples: no instance moves (the encoding costs the same).
+        svdist_datasets::annotations::write_annotations(
+            &layout,
+            frame,
+            cam,
+            (w, h),
+            (class, instances),
+            &[],
+            vehicle.ego_body_instance,
+        )?;
         write_atomic(&path(FileKind::Calibration), s.calibration.to_json().as_bytes())?;
         write_atomic(&path(FileKind::VehicleData), &writer::to_json_pretty(&vehicle))?;
         write_atomic(&path(FileKind::VehicleDataPrevious), &writer::to_json_pretty(&vehicle))?;
