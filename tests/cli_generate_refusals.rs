@@ -26,7 +26,18 @@ fn an_opengl_adapter_writes_a_dataset_that_inspect_passes() {
     let out = dir.path().join("dataset");
     let out_arg = out.to_str().unwrap();
     let gl = [("WGPU_BACKEND", "gl")];
-    let args = ["generate", "--preset", "tiny", "--sequences", "1", "--frames", "2", "--quiet", "--out", out_arg];
+    let args = [
+        "generate",
+        "--preset",
+        "tiny",
+        "--sequences",
+        "1",
+        "--frames",
+        "2",
+        "--quiet",
+        "--out",
+        out_arg,
+    ];
     let o = svdist_env(&args, &gl);
     if !o.status.success() {
         assert_refused(&o, &["mesa-vulkan-drivers"]);
