@@ -2,14 +2,13 @@
 //! again ends with a clean run's bytes; bad input is refused with the file (or key) and the
 //! problem named, never a panic.
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{scratch, stderr, svdist};
+use common::{files_under as files, scratch, stderr, svdist};
 
 /// A clean `--preset tiny` run, once per run of this file.
 fn clean() -> &'static Path {
@@ -28,22 +27,6 @@ fn clean() -> &'static Path {
         dir
     })
     .path()
-}
-
-fn files(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else {
-                out.insert(p.strip_prefix(root).unwrap().to_owned(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(root, root, &mut out);
-    out
 }
 
 #[test]

@@ -90,22 +90,8 @@ struct Outputs {
     further_dispatch: wgpu::Buffer,
 }
 
-/// What `Renderer::pipelines` makes, before the renderer owns it.
+/// The layouts, pipelines and fixed resources of one device, made once.
 struct Pipelines {
-    scene_layout: wgpu::BindGroupLayout,
-    resolve_layout: wgpu::BindGroupLayout,
-    dispatch_layout: wgpu::BindGroupLayout,
-    transform_layout: wgpu::BindGroupLayout,
-    transform_pipeline: wgpu::ComputePipeline,
-    visibility_pipelines: [wgpu::RenderPipeline; 3],
-    resolve_pipelines: [wgpu::ComputePipeline; 2],
-    face_bind_group: wgpu::BindGroup,
-    params: wgpu::Buffer,
-}
-
-pub struct Renderer {
-    gpu: Gpu,
-    settings: RenderSettings,
     scene_layout: wgpu::BindGroupLayout,
     resolve_layout: wgpu::BindGroupLayout,
     dispatch_layout: wgpu::BindGroupLayout,
@@ -116,6 +102,12 @@ pub struct Renderer {
     resolve_pipelines: [wgpu::ComputePipeline; 2],
     face_bind_group: wgpu::BindGroup,
     params: wgpu::Buffer,
+}
+
+pub struct Renderer {
+    gpu: Gpu,
+    settings: RenderSettings,
+    pipelines: Pipelines,
     targets: Option<CubeTargets>,
     outputs: Option<Outputs>,
     rays: Vec<(Camera, wgpu::Buffer)>,
@@ -214,19 +206,11 @@ impl Renderer {
     /// The pipelines and fixed resources on one device, inside error scopes so that a shader or
     /// pipeline the driver rejects is an error of this adapter's.
     fn build(settings: RenderSettings, gpu: Gpu) -> Result<Renderer, RenderError> {
-        let parts = gpu.scoped(|| Ok(Renderer::pipelines(&gpu, &settings)))?;
+        let pipelines = gpu.scoped(|| Ok(Renderer::pipelines(&gpu, &settings)))?;
         Ok(Renderer {
             gpu,
             settings,
-            scene_layout: parts.scene_layout,
-            resolve_layout: parts.resolve_layout,
-            dispatch_layout: parts.dispatch_layout,
-            transform_layout: parts.transform_layout,
-            transform_pipeline: parts.transform_pipeline,
-            visibility_pipelines: parts.visibility_pipelines,
-            resolve_pipelines: parts.resolve_pipelines,
-            face_bind_group: parts.face_bind_group,
-            params: parts.params,
+            pipelines,
             targets: None,
             outputs: None,
             rays: Vec::new(),
@@ -546,7 +530,7 @@ impl Renderer {
         let bounds = gpu_scene.write_instances(&self.gpu, scene, t, &view.camera_to_world);
         let scene_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("scene"),
-            layout: &self.scene_layout,
+            layout: &self.pipelines.scene_layout,
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
@@ -583,7 +567,7 @@ impl Renderer {
         if gpu_scene.camera_vertex_count > 0 {
             let transform_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("transform"),
-                layout: &self.transform_layout,
+                layout: &self.pipelines.transform_layout,
                 entries: &[
                     wgpu::BindGroupEntry {
                         binding: 0,
@@ -604,7 +588,7 @@ impl Renderer {
                 ],
             });
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.transform_pipeline);
+            pass.set_pipeline(&self.pipelines.transform_pipeline);
             pass.set_bind_group(0, &transform_group, &[]);
             let groups = gpu_scene.camera_vertex_count.div_ceil(64);
             pass.dispatch_workgroups(groups.min(65535), groups.div_ceil(65535), 1);
@@ -638,8 +622,8 @@ impl Renderer {
             pass.set_viewport(0.0, 0.0, face_size as f32, face_size as f32, 0.0, 1.0);
             pass.set_scissor_rect(0, 0, face_size, face_size);
             pass.set_bind_group(0, &scene_group, &[]);
-            pass.set_bind_group(1, &self.face_bind_group, &[f * FACE_UNIFORM_STRIDE as u32]);
-            for (pipeline, per_triangle) in self.visibility_pipelines.iter().zip([3, 6, 3]) {
+            pass.set_bind_group(1, &self.pipelines.face_bind_group, &[f * FACE_UNIFORM_STRIDE as u32]);
+            for (pipeline, per_triangle) in self.pipelines.visibility_pipelines.iter().zip([3, 6, 3]) {
                 pass.set_pipeline(pipeline);
                 for (i, &(centre, radius)) in bounds.iter().enumerate() {
                     let triangles = gpu_scene.triangles_of(scene, i);
@@ -676,15 +660,15 @@ impl Renderer {
         };
         self.gpu
             .queue
-            .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+            .write_buffer(&self.pipelines.params, 0, bytemuck::bytes_of(&params));
         let outputs = self.outputs.as_ref().expect("ensured above");
         let resolve_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("resolve"),
-            layout: &self.resolve_layout,
+            layout: &self.pipelines.resolve_layout,
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: self.params.as_entire_binding(),
+                    resource: self.pipelines.params.as_entire_binding(),
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
@@ -706,7 +690,7 @@ impl Renderer {
         });
         let dispatch_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("further dispatch"),
-            layout: &self.dispatch_layout,
+            layout: &self.pipelines.dispatch_layout,
             entries: &[wgpu::BindGroupEntry {
                 binding: 0,
                 resource: outputs.further_dispatch.as_entire_binding(),
@@ -719,7 +703,7 @@ impl Renderer {
             .write_buffer(&outputs.further_dispatch, 0, bytemuck::cast_slice(&[0u32, 1, 1]));
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.resolve_pipelines[0]);
+            pass.set_pipeline(&self.pipelines.resolve_pipelines[0]);
             pass.set_bind_group(0, &scene_group, &[]);
             pass.set_bind_group(1, &resolve_group, &[]);
             pass.set_bind_group(2, &dispatch_group, &[]);
@@ -730,7 +714,7 @@ impl Renderer {
             // cost lavapipe more than all the added work), in a pass of its own: a dispatch's
             // arguments cannot be bound for writing in the same dispatch.
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.resolve_pipelines[1]);
+            pass.set_pipeline(&self.pipelines.resolve_pipelines[1]);
             pass.set_bind_group(0, &scene_group, &[]);
             pass.set_bind_group(1, &resolve_group, &[]);
             pass.dispatch_workgroups_indirect(&outputs.further_dispatch, 0);
