@@ -1031,7 +1031,10 @@ mod tests {
                 panic!("lens set {i} is not WoodScape's model");
             };
             assert_eq!(p.aspect_ratio, 1.0, "lens set {i}");
-            assert!(sets[..i].iter().all(|b| b.camera != a.camera), "lens set {i} repeats one");
+            assert!(
+                sets[..i].iter().all(|b| b.camera != a.camera),
+                "lens set {i} repeats one"
+            );
         }
     }
 }

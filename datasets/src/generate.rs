@@ -11,8 +11,8 @@
 
 use std::ops::Range;
 use std::path::PathBuf;
-use std::sync::Mutex;
 use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -22,6 +22,7 @@ use svdist_scenes::Scene;
 
 use crate::config::GenerateConfig;
 use crate::error::{DatasetError, Result};
+use crate::flow::{self, FlowJob};
 use crate::fs::{self, write_atomic};
 use crate::layout::{FileKind, Layout};
 use crate::plan::{Plan, SequencePlan};
@@ -119,11 +120,15 @@ impl GenerateReport {
 /// What a worker writes for one frame.
 struct Job {
     frame: u64,
-    frames: Vec<Frame>,
+    frames: Arc<Vec<Frame>>,
     previous_rgb: Vec<Vec<u8>>,
+    /// With `[outputs] flow`: the frames at t ± 1 and the motions.
+    flow: Option<FlowJob>,
     calibrations: Vec<Calibration>,
     vehicle: VehicleData,
     vehicle_previous: VehicleData,
+    /// Ids of the instances that move in the world at t, sorted (motion_annotations).
+    moving: Vec<u16>,
 }
 
 /// Most encoder threads: more than the frames in flight would only wait.
@@ -185,6 +190,11 @@ pub fn generate(config: &GenerateConfig, options: &GenerateOptions) -> Result<Ge
     write_atomic(&layout.manifest(), &manifest_bytes)?;
     for dir in layout.folders() {
         fs::create_dir_all(&dir)?;
+    }
+    if config.outputs.flow {
+        for dir in layout.flow_folders() {
+            fs::create_dir_all(&dir)?;
+        }
     }
     let removed_temp_files = remove_stale_temp_files(&layout, &plan, options.shard, &range)?;
     for (split, text) in plan.split_files() {
@@ -272,6 +282,13 @@ fn progress_bar(enabled: bool, total: u64, done: u64) -> indicatif::ProgressBar 
 
 /// Renders the pending frames in order and hands them to the workers. Stops at the first
 /// worker error. Returns how many frames the workers reported written meanwhile.
+///
+/// Each frame needs the rig at t and t − 1 (its previous image), and with `[outputs] flow` at
+/// t + 1 too. The last instants rendered are kept, so that a run of consecutive frames renders
+/// each instant once: t − 1 (and t) only at the first frame of a run (a sequence's first frame,
+/// or a shard's, or one after a skipped frame), t + 1 at every frame, which the next frame
+/// reuses as its t. A render depends only on the scene, the rig and the time, so a frame's files
+/// are the same whichever shard renders it and whatever it rendered before.
 fn render_frames(
     plan: &Plan,
     pending: &[u64],
@@ -281,10 +298,12 @@ fn render_frames(
     done_rx: &mpsc::Receiver<Result<u64>>,
 ) -> Result<u64> {
     let rate = plan.frame_rate();
-    // The scene being rendered, and the RGB of the last frame rendered (the next frame's
-    // previous image).
+    let with_flow = plan.config.outputs.flow;
+    // The scene being rendered, the rig renders kept, by (sequence, index in it), and with flow
+    // the rig's rays of the sequence.
     let mut current: Option<Loaded> = Some(first_scene);
-    let mut last_rgb: Option<(u64, Vec<Vec<u8>>)> = None;
+    let mut kept: Vec<Kept> = Vec::new();
+    let mut rays: Option<(usize, Vec<Arc<flow::Rays>>)> = None;
     let mut written = 0;
     for &frame in pending {
         // A worker's failure (a full disk, say) ends the run before more is rendered.
@@ -296,32 +315,81 @@ fn render_frames(
         if current.as_ref().is_none_or(|c| c.0 != seq.index) {
             current = Some(load(plan, seq, renderer)?);
         }
-        let (_, scene, gpu, rig) = current.as_ref().expect("set above");
-        let t = seq.time(k as i64, rate);
-        let t_prev = seq.time(k as i64 - 1, rate);
-        let previous_rgb = match last_rgb.take() {
-            Some((f, rgb)) if k > 0 && f + 1 == frame => rgb,
-            _ => renderer
-                .render_rig(gpu, scene, t_prev, rig)?
-                .into_iter()
-                .map(|f| f.rgb)
-                .collect(),
+        let loaded = current.as_ref().expect("set above");
+        let k = k as i64;
+        let t = seq.time(k, rate);
+        let t_prev = seq.time(k - 1, rate);
+        let previous = rig_at(renderer, loaded, &mut kept, k - 1, t_prev)?;
+        let frames = rig_at(renderer, loaded, &mut kept, k, t)?;
+        let (_, scene, _, rig) = loaded;
+        let flow = if with_flow {
+            let t_next = seq.time(k + 1, rate);
+            let next = rig_at(renderer, loaded, &mut kept, k + 1, t_next)?;
+            if rays.as_ref().is_none_or(|r| r.0 != seq.index) {
+                rays = Some((seq.index, flow::rig_rays(rig)));
+            }
+            let rays = &rays.as_ref().expect("set above").1;
+            Some(FlowJob::new(
+                scene,
+                rig,
+                rays,
+                (t_prev, t, t_next),
+                previous.clone(),
+                next,
+            ))
+        } else {
+            None
         };
-        let frames = renderer.render_rig(gpu, scene, t, rig)?;
-        last_rgb = Some((frame, frames.iter().map(|f| f.rgb.clone()).collect()));
         let job = Job {
             frame,
-            previous_rgb,
+            previous_rgb: previous.iter().map(|f| f.rgb.clone()).collect(),
             calibrations: CameraName::ALL.iter().map(|&c| plan.calibration(seq, c)).collect(),
             vehicle: vehicle_data(scene, seq, frame, t),
             vehicle_previous: vehicle_data(scene, seq, frame, t_prev),
+            moving: crate::annotations::moving_instances(scene, t),
             frames,
+            flow,
         };
         if job_tx.send(job).is_err() {
             break;
         }
     }
     Ok(written)
+}
+
+/// A rig render of (sequence, index in it).
+type Kept = ((usize, i64), Arc<Vec<Frame>>);
+
+/// The rig of the loaded sequence rendered at index `k` of it (time `t`): kept from before, or
+/// rendered and kept. The three latest are kept (t − 1, t, t + 1 of one frame).
+fn rig_at(renderer: &mut Renderer, loaded: &Loaded, kept: &mut Vec<Kept>, k: i64, t: f64) -> Result<Arc<Vec<Frame>>> {
+    let (index, scene, gpu, rig) = loaded;
+    if let Some((_, frames)) = kept.iter().find(|(key, _)| *key == (*index, k)) {
+        return Ok(frames.clone());
+    }
+    let frames = Arc::new(renderer.render_rig(gpu, scene, t, rig)?);
+    // Every generated scene puts ground and the car's own body in every camera, so an image
+    // without a valid pixel is a driver failing mid-run (seen once from lavapipe under heavy
+    // load), never a scene: refuse it rather than write it, or reuse it as a neighbour's.
+    if let Some((c, _)) = rig
+        .cameras
+        .iter()
+        .zip(frames.iter())
+        .find(|(_, f)| f.valid_count() == 0)
+    {
+        return Err(DatasetError::Invalid(format!(
+            "{} rendered camera {} of sequence {index} at t = {t} s as an image with no valid pixel, \
+             which no generated scene gives; nothing of this frame was written: run the same command \
+             again to continue",
+            renderer.adapter(),
+            c.name
+        )));
+    }
+    if kept.len() == 3 {
+        kept.remove(0);
+    }
+    kept.push(((*index, k), frames.clone()));
+    Ok(frames)
 }
 
 /// A sequence's scene, on the GPU, with its rig.
@@ -409,7 +477,7 @@ fn check_out_folder(layout: &Layout, manifest_bytes: &[u8]) -> Result<()> {
 /// runs leave only temporary files and, from versions that made the folders first, empty
 /// layout folders.
 fn foreign_entry(layout: &Layout) -> Result<Option<PathBuf>> {
-    let ours = layout.folders();
+    let ours = layout.all_folders();
     let entries = std::fs::read_dir(&layout.root).map_err(|e| DatasetError::read(&layout.root, e))?;
     for entry in entries {
         let path = entry.map_err(|e| DatasetError::read(&layout.root, e))?.path();
@@ -463,12 +531,24 @@ fn write_frame(layout: &Layout, job: &Job) -> Result<()> {
             &writer::encode_distance_exr(w, h, &f.distance, &f.valid),
         )?;
         write_atomic(&path(FileKind::Instance), &writer::encode_gray16_png(w, h, &f.instance))?;
+        crate::annotations::write_annotations(
+            layout,
+            job.frame,
+            cam,
+            (w, h),
+            (&f.class, &f.instance),
+            &job.moving,
+            job.vehicle.ego_body_instance,
+        )?;
         write_atomic(&path(FileKind::Calibration), job.calibrations[i].to_json().as_bytes())?;
         write_atomic(&path(FileKind::VehicleData), &writer::to_json_pretty(&job.vehicle))?;
         write_atomic(
             &path(FileKind::VehicleDataPrevious),
             &writer::to_json_pretty(&job.vehicle_previous),
         )?;
+        if let Some(flow) = &job.flow {
+            flow.write(layout, job.frame, i, cam, f)?;
+        }
     }
     Ok(())
 }
@@ -493,12 +573,13 @@ fn remove_stale_temp_files(layout: &Layout, plan: &Plan, shard: Shard, range: &R
             remove(&t)?;
         }
     }
-    for dir in layout.folders() {
+    for dir in layout.all_folders() {
         for t in fs::temp_files(&dir) {
             let ours = crate::layout::parse_image_name(
                 t.final_name
                     .strip_suffix(".exr")
                     .or_else(|| t.final_name.strip_suffix(".json"))
+                    .or_else(|| t.final_name.strip_suffix(".txt"))
                     .unwrap_or(&t.final_name),
             )
             .is_some_and(|(f, _)| range.contains(&f) && f < plan.frame_count());
@@ -513,6 +594,18 @@ fn remove_stale_temp_files(layout: &Layout, plan: &Plan, shard: Shard, range: &R
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_image_without_a_valid_pixel_is_refused_not_written() {
+        // A driver that fails mid-run gives such images; an empty scene gives them on purpose.
+        let plan = Plan::new(&GenerateConfig::preset(crate::Preset::Tiny)).unwrap();
+        let mut renderer = Renderer::new(Default::default()).unwrap();
+        let scene = Scene::empty();
+        let gpu = renderer.upload(&scene).unwrap();
+        let loaded = (0, scene, gpu, plan.rig(&plan.sequences[0]));
+        let e = rig_at(&mut renderer, &loaded, &mut Vec::new(), 0, 1.0).expect_err("refused");
+        assert!(e.to_string().contains("no valid pixel"), "{e}");
+    }
 
     #[test]
     fn shards_tile_the_frames() {

@@ -10,10 +10,17 @@
 //!   semantic_annotations/gtLabels/{frame:05}_{CAM}.png
 //!   semantic_annotations/rgbLabels/{frame:05}_{CAM}.png
 //!   distance/{frame:05}_{CAM}.exr
-//!   instance_annotations/{frame:05}_{CAM}.png
+//!   instance_annotations/{frame:05}_{CAM}.png            16-bit instance ids
+//!   instance_annotations/{frame:05}_{CAM}.json           WoodScape's polygons (crate::annotations)
+//!   box_2d_annotations/{frame:05}_{CAM}.txt
+//!   motion_annotations/gtLabels/{frame:05}_{CAM}.png
+//!   motion_annotations/rgbLabels/{frame:05}_{CAM}.png
 //!   calibration_data/calibration/{frame:05}_{CAM}.json
 //!   vehicle_data/rgb_images/{frame:05}_{CAM}.json
 //!   vehicle_data/previous_images/{frame:05}_{CAM}.json   (WoodScape's name: no `_prev`)
+//!   optical_flow/backward/{frame:05}_{CAM}.png           with `[outputs] flow` (crate::flow)
+//!   optical_flow/forward/{frame:05}_{CAM}.png
+//!   scene_flow/forward/{frame:05}_{CAM}.exr
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -31,23 +38,45 @@ pub enum FileKind {
     RgbLabels,
     Distance,
     Instance,
+    /// `instance_annotations/*.json`: WoodScape's polygons, traced from the instance map.
+    InstancePolygons,
+    Boxes2d,
+    MotionGtLabels,
+    MotionRgbLabels,
     Calibration,
     VehicleData,
     VehicleDataPrevious,
+    /// Optical flow t → t − 1 (KITTI flow PNG), with `[outputs] flow`.
+    FlowBackward,
+    /// Optical flow t → t + 1 (KITTI flow PNG), with `[outputs] flow`.
+    FlowForward,
+    /// Scene flow t → t + 1 (float32 EXR), with `[outputs] flow`.
+    SceneFlowForward,
 }
 
 impl FileKind {
     /// Every file an svdist dataset has per image, in the order the writer writes them.
-    pub const ALL: [FileKind; 9] = [
+    pub const ALL: [FileKind; 13] = [
         FileKind::Rgb,
         FileKind::Previous,
         FileKind::GtLabels,
         FileKind::RgbLabels,
         FileKind::Distance,
         FileKind::Instance,
+        FileKind::InstancePolygons,
+        FileKind::Boxes2d,
+        FileKind::MotionGtLabels,
+        FileKind::MotionRgbLabels,
         FileKind::Calibration,
         FileKind::VehicleData,
         FileKind::VehicleDataPrevious,
+    ];
+
+    /// The optional motion files (`[outputs] flow`, [`crate::flow`]); not in [`FileKind::ALL`].
+    pub const FLOW: [FileKind; 3] = [
+        FileKind::FlowBackward,
+        FileKind::FlowForward,
+        FileKind::SceneFlowForward,
     ];
 
     /// Folder, relative to the dataset root.
@@ -58,19 +87,36 @@ impl FileKind {
             FileKind::GtLabels => "semantic_annotations/gtLabels",
             FileKind::RgbLabels => "semantic_annotations/rgbLabels",
             FileKind::Distance => "distance",
-            FileKind::Instance => "instance_annotations",
+            FileKind::Instance | FileKind::InstancePolygons => "instance_annotations",
+            FileKind::Boxes2d => "box_2d_annotations",
+            FileKind::MotionGtLabels => "motion_annotations/gtLabels",
+            FileKind::MotionRgbLabels => "motion_annotations/rgbLabels",
             FileKind::Calibration => "calibration_data/calibration",
             FileKind::VehicleData => "vehicle_data/rgb_images",
             FileKind::VehicleDataPrevious => "vehicle_data/previous_images",
+            FileKind::FlowBackward => "optical_flow/backward",
+            FileKind::FlowForward => "optical_flow/forward",
+            FileKind::SceneFlowForward => "scene_flow/forward",
         }
     }
 
     pub fn file_name(self, image: &str) -> String {
         match self {
             FileKind::Previous => format!("{image}_prev.png"),
-            FileKind::Distance => format!("{image}.exr"),
-            FileKind::Calibration | FileKind::VehicleData | FileKind::VehicleDataPrevious => format!("{image}.json"),
-            FileKind::Rgb | FileKind::GtLabels | FileKind::RgbLabels | FileKind::Instance => format!("{image}.png"),
+            FileKind::Distance | FileKind::SceneFlowForward => format!("{image}.exr"),
+            FileKind::Calibration
+            | FileKind::VehicleData
+            | FileKind::VehicleDataPrevious
+            | FileKind::InstancePolygons => format!("{image}.json"),
+            FileKind::Boxes2d => format!("{image}.txt"),
+            FileKind::Rgb
+            | FileKind::GtLabels
+            | FileKind::RgbLabels
+            | FileKind::Instance
+            | FileKind::MotionGtLabels
+            | FileKind::MotionRgbLabels
+            | FileKind::FlowBackward
+            | FileKind::FlowForward => format!("{image}.png"),
         }
     }
 }
@@ -114,9 +160,27 @@ impl Layout {
         self.folder(kind).join(kind.file_name(&image_name(frame, camera)))
     }
 
-    /// Every folder the writer creates.
+    /// Every folder the writer creates, each once (two kinds share `instance_annotations`).
     pub fn folders(&self) -> Vec<PathBuf> {
-        FileKind::ALL.iter().map(|k| self.folder(*k)).collect()
+        let mut out: Vec<PathBuf> = Vec::new();
+        for dir in FileKind::ALL.iter().map(|k| self.folder(*k)) {
+            if !out.contains(&dir) {
+                out.push(dir);
+            }
+        }
+        out
+    }
+
+    /// The folders of the optional motion files (`[outputs] flow`).
+    pub fn flow_folders(&self) -> Vec<PathBuf> {
+        FileKind::FLOW.iter().map(|k| self.folder(*k)).collect()
+    }
+
+    /// Every folder a dataset may have, the optional ones too (for scans of leftovers).
+    pub fn all_folders(&self) -> Vec<PathBuf> {
+        let mut all = self.folders();
+        all.extend(self.flow_folders());
+        all
     }
 
     pub fn relative<'a>(&self, path: &'a Path) -> &'a Path {

@@ -8,9 +8,11 @@
 //!
 //! Nothing here knows about training frameworks.
 
+pub mod annotations;
 pub mod config;
 pub mod error;
 pub mod expected;
+pub mod flow;
 pub mod fs;
 #[cfg(feature = "render")]
 pub mod generate;

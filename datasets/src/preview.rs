@@ -1,6 +1,8 @@
 //! `svdist inspect --preview`: a contact sheet of one frame. One row per camera (FV, MVL, MVR,
-//! RV, named at the left), three columns: RGB, distance colour-mapped (near red, far blue; black
-//! where not valid), and the semantics in WoodScape's colours. A colour bar with six ticks
+//! RV, named at the left), four columns: RGB, distance colour-mapped (near red, far blue; black
+//! where not valid), the semantics in WoodScape's colours, and the motion labels (moving
+//! instances in their motion colours) with the 2D boxes outlined in white (left empty where the
+//! dataset has no such files). A colour bar with six ticks
 //! labelled in metres (a square-root scale) stands at the right; its top is the frame's
 //! 99th-percentile distance rounded up to 1, 2 or 5 × 10^k. Text uses a built-in 3×5 pixel font,
 //! so no system fonts are needed.
@@ -178,7 +180,7 @@ pub fn contact_sheet(root: &Path, frame: u64) -> Result<Vec<u8>> {
     let p99 = valid.get(valid.len() * 99 / 100).copied().unwrap_or(1.0);
     let max = nice_ceiling(p99);
 
-    let columns = 3;
+    let columns = 4;
     let sheet_w = LABEL_WIDTH + columns * (cw + GAP) + BAR_AREA;
     let sheet_h = GAP + cams.len() as u32 * (ch + GAP);
     let mut canvas = Canvas::new(sheet_w, sheet_h);
@@ -200,6 +202,26 @@ pub fn contact_sheet(root: &Path, frame: u64) -> Result<Vec<u8>> {
         if let Some(sem) = &s.semantics {
             let classes = resize_nearest(&sem.data, w, h, cw, ch);
             canvas.blit(LABEL_WIDTH + 2 * (cw + GAP), y0, cw, ch, &rgb_labels(&classes));
+        }
+        let x0 = LABEL_WIDTH + 3 * (cw + GAP);
+        if let (Ok(motion), Some(sem)) = (dataset.load_motion(&s.entry), &s.semantics)
+            && (motion.width, motion.height) == (w, h)
+        {
+            let m = resize_nearest(&motion.data, w, h, cw, ch);
+            let classes = resize_nearest(&sem.data, w, h, cw, ch);
+            canvas.blit(x0, y0, cw, ch, &crate::annotations::motion_rgb_labels(&m, &classes));
+        }
+        for b in dataset.load_boxes(&s.entry).unwrap_or_default() {
+            let (bx0, by0) = (x0 + b.x_min / scale, y0 + b.y_min / scale);
+            let (bx1, by1) = (x0 + (b.x_max / scale).min(cw - 1), y0 + (b.y_max / scale).min(ch - 1));
+            for x in bx0..=bx1 {
+                canvas.set(x, by0, INK);
+                canvas.set(x, by1, INK);
+            }
+            for y in by0..=by1 {
+                canvas.set(bx0, y, INK);
+                canvas.set(bx1, y, INK);
+            }
         }
     }
 

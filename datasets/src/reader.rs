@@ -392,6 +392,35 @@ impl Dataset {
         }
     }
 
+    /// The instance polygons of an image (`instance_annotations/*.json`, svdist's or WoodScape's).
+    pub fn load_polygons(&self, entry: &Entry) -> Result<crate::annotations::InstancePolygons> {
+        let p = self.path(FileKind::InstancePolygons, entry.frame, entry.camera);
+        crate::annotations::parse_instance_json(&fs::read(&p)?, &p)
+    }
+
+    /// The 2D boxes of an image (`box_2d_annotations/*.txt`), in file order.
+    pub fn load_boxes(&self, entry: &Entry) -> Result<Vec<crate::annotations::Box2d>> {
+        let p = self.path(FileKind::Boxes2d, entry.frame, entry.camera);
+        crate::annotations::parse_boxes(&fs::read(&p)?, &p)
+    }
+
+    /// The motion labels of an image (`motion_annotations/gtLabels`): 0 static, above 0 moving.
+    pub fn load_motion(&self, entry: &Entry) -> Result<LabelMap<u8>> {
+        let p = self.path(FileKind::MotionGtLabels, entry.frame, entry.camera);
+        let img = writer::decode_png(&fs::read(&p)?, &p)?;
+        if img.color() != image::ColorType::L8 {
+            return Err(DatasetError::corrupt(
+                &p,
+                format!("is {:?}, expected 8-bit motion labels (L8)", img.color()),
+            ));
+        }
+        Ok(LabelMap {
+            width: img.width(),
+            height: img.height(),
+            data: img.into_luma8().into_raw(),
+        })
+    }
+
     /// Ego motion from vehicle_data: svdist's files carry poses; WoodScape's carry timestamp and
     /// speed only (then only the displacement is known). None where the dataset has no vehicle
     /// data for the image.

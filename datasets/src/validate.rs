@@ -290,6 +290,17 @@ impl ImageChecker {
             }
         }
         let instances = decode(FileKind::Instance, image::ColorType::L16, p);
+        p.extend(crate::annotations::check_files(
+            &self.layout,
+            frame,
+            cam,
+            (w, h),
+            classes.as_deref(),
+            instances
+                .as_ref()
+                .and_then(|i| i.as_luma16())
+                .map(|b| b.as_raw().as_slice()),
+        ));
 
         let dist_path = path(FileKind::Distance);
         let distance = fs::read(&dist_path).and_then(|b| {
@@ -300,6 +311,11 @@ impl ImageChecker {
             }
             writer::decode_distance_exr(&b, &dist_path).map(Ok)
         });
+        // The motion files' checks want the distance's validity.
+        let distance_valid: Option<Vec<bool>> = match &distance {
+            Ok(Ok(d)) if m.config.outputs.flow && d.valid.len() == n => Some(d.valid.clone()),
+            _ => None,
+        };
         match distance {
             Err(e) => p.push(e.to_string()),
             Ok(Err((dw, dh))) => {
@@ -359,6 +375,16 @@ impl ImageChecker {
                     ));
                 }
             }
+        }
+
+        if m.config.outputs.flow {
+            p.extend(crate::flow::check_files(
+                &self.layout,
+                frame,
+                cam,
+                (w, h),
+                distance_valid.as_deref(),
+            ));
         }
 
         // Vehicle data: byte for byte what the generator writes for this frame.
@@ -607,7 +633,7 @@ pub fn validate(root: &Path) -> Report {
 
     // Leftovers of an interrupted run.
     let mut dirs = vec![layout.root.clone()];
-    dirs.extend(layout.folders());
+    dirs.extend(layout.all_folders());
     for dir in dirs {
         for t in fs::temp_files(&dir) {
             problems.push(at(

@@ -1,8 +1,10 @@
 //! Encoding and decoding of every file kind, with fixed settings so that the same pixels always
 //! give the same bytes: PNG (zlib level "default", adaptive filter; RGB8, 8-bit gray labels,
-//! 16-bit gray instances), OpenEXR (scan lines, ZIP per 16 lines, increasing line order; a
-//! float32 `distance` channel and a half-float `valid` channel, 1 or 0), and JSON (keys sorted,
-//! four-space indent, a final newline, as WoodScape's own tools write).
+//! 16-bit gray instances), OpenEXR (scan lines, ZIP per 16 lines, increasing line order; one
+//! float32 luminance channel `Y` holding metres, 0 where not valid, so that OpenCV, OpenEXR,
+//! imageio and Blender open it as a one-channel float image), and JSON (keys sorted,
+//! a final newline; vehicle data with a four-space indent, calibrations with WoodScape's
+//! two-space one).
 
 use std::io::Cursor;
 use std::path::Path;
@@ -15,9 +17,17 @@ use svdist_scenes::SemanticClass;
 
 use crate::error::{DatasetError, Result};
 
-/// Names of the EXR channels.
-pub const DISTANCE_CHANNEL: &str = "distance";
-pub const VALID_CHANNEL: &str = "valid";
+/// The EXR channel that holds the distance: luminance, the one name that every EXR reader
+/// (OpenCV's `imread` among them) takes for a one-channel image.
+pub const DISTANCE_CHANNEL: &str = "Y";
+/// The channels of distance files written before svdist switched to `Y` (still read).
+pub const LEGACY_DISTANCE_CHANNEL: &str = "distance";
+pub const LEGACY_VALID_CHANNEL: &str = "valid";
+/// The header's `comments` attribute: what the file holds.
+pub const DISTANCE_COMMENT: &str = "svdist distance: Euclidean distance from the camera's optical centre to the \
+     surface seen, metres (float32); 0 where the pixel is not valid (outside the lens's field of view, or sky)";
+/// A custom string attribute naming the unit of `Y`.
+pub const DISTANCE_UNITS_ATTRIBUTE: &str = "units";
 
 fn png(width: u32, height: u32, data: &[u8], color: ExtendedColorType) -> Vec<u8> {
     let mut out = Vec::new();
@@ -45,37 +55,53 @@ pub fn encode_gray16_png(width: u32, height: u32, v: &[u16]) -> Vec<u8> {
     png(width, height, &bytes, ExtendedColorType::L16)
 }
 
-/// WoodScape's colour view of class ids (rgbLabels); ids without a class are black.
+/// A colour triple of WoodScape's class-colour JSON as it lies on disk: the JSONs declare
+/// `"color_scheme": "BGR"` and WoodScape's generator writes the images with `cv2.imwrite`, which
+/// takes its array as B, G, R, so the file's R, G, B are the triple reversed.
+pub fn bgr_on_disk(listed: [u8; 3]) -> [u8; 3] {
+    [listed[2], listed[1], listed[0]]
+}
+
+/// WoodScape's colour view of class ids (rgbLabels), as its generator writes it on disk (the
+/// listed BGR triples of `semantic_mapping_9_classes.json` reversed into RGB, [`bgr_on_disk`]):
+/// lanemarks (0, 0, 255), person (255, 0, 0). Ids without a class are black.
 pub fn rgb_labels(class: &[u8]) -> Vec<u8> {
     let palette: Vec<[u8; 3]> = (0..=255u8)
-        .map(|id| SemanticClass::from_id(id).map_or([0, 0, 0], |c| c.rgb()))
+        .map(|id| SemanticClass::from_id(id).map_or([0, 0, 0], |c| bgr_on_disk(c.rgb())))
         .collect();
     class.iter().flat_map(|&c| palette[c as usize]).collect()
 }
 
+/// One float32 `Y` channel of metres, 0 where not valid (`pLinear` off: it is data, not a colour
+/// to quantise), and the header's `comments` and `units` attributes saying so. A valid distance
+/// is never 0 (a surface at the optical centre cannot be seen), so 0 ⇔ invalid loses nothing.
 pub fn encode_distance_exr(width: u32, height: u32, distance: &[f32], valid: &[bool]) -> Vec<u8> {
     use exr::prelude::*;
     assert_eq!(distance.len(), (width * height) as usize);
     assert_eq!(valid.len(), distance.len());
-    let valid: Vec<f16> = valid
+    let y: Vec<f32> = distance
         .iter()
-        .map(|&v| f16::from_f32(if v { 1.0 } else { 0.0 }))
+        .zip(valid)
+        .map(|(&d, &v)| if v { d } else { 0.0 })
         .collect();
-    let channels = AnyChannels::sort(SmallVec::from_vec(vec![
-        AnyChannel::new(DISTANCE_CHANNEL, FlatSamples::F32(distance.to_vec())),
-        AnyChannel::new(VALID_CHANNEL, FlatSamples::F16(valid)),
-    ]));
+    let mut channel = AnyChannel::new(DISTANCE_CHANNEL, FlatSamples::F32(y));
+    channel.quantize_linearly = false;
+    let channels = AnyChannels::sort(SmallVec::from_vec(vec![channel]));
+    let mut attributes = LayerAttributes {
+        comments: Some(Text::from(DISTANCE_COMMENT)),
+        ..LayerAttributes::default()
+    };
+    // One custom attribute only: `other` is a hash map, and one entry keeps the bytes fixed.
+    attributes.other.insert(
+        Text::from(DISTANCE_UNITS_ATTRIBUTE),
+        exr::meta::attribute::AttributeValue::Text(Text::from("m")),
+    );
     let encoding = Encoding {
         compression: Compression::ZIP16,
         blocks: Blocks::ScanLines,
         line_order: LineOrder::Increasing,
     };
-    let layer = Layer::new(
-        (width as usize, height as usize),
-        LayerAttributes::default(),
-        encoding,
-        channels,
-    );
+    let layer = Layer::new((width as usize, height as usize), attributes, encoding, channels);
     let mut out = Cursor::new(Vec::new());
     Image::from_layer(layer)
         .write()
@@ -115,15 +141,28 @@ pub fn decode_distance_exr(bytes: &[u8], path: &Path) -> Result<DistanceImage> {
             .find(|c| c.name == *name)
             .ok_or_else(|| bad(format!("OpenEXR file has no `{name}` channel")))
     };
-    let distance: Vec<f32> = match &channel(DISTANCE_CHANNEL)?.sample_data {
-        FlatSamples::F32(v) => v.clone(),
-        _ => return Err(bad(format!("channel `{DISTANCE_CHANNEL}` is not float32"))),
+    let has = |name: &str| layer.channel_data.list.iter().any(|c| c.name == *name);
+    // svdist's files before the switch to `Y` hold `distance` and `valid`: still read.
+    let legacy = !has(DISTANCE_CHANNEL) && has(LEGACY_DISTANCE_CHANNEL);
+    let name = if legacy {
+        LEGACY_DISTANCE_CHANNEL
+    } else {
+        DISTANCE_CHANNEL
     };
-    let valid: Vec<bool> = channel(VALID_CHANNEL)?
-        .sample_data
-        .values_as_f32()
-        .map(|v| v != 0.0)
-        .collect();
+    let distance: Vec<f32> = match &channel(name)?.sample_data {
+        FlatSamples::F32(v) => v.clone(),
+        _ => return Err(bad(format!("channel `{name}` is not float32"))),
+    };
+    let valid: Vec<bool> = if legacy {
+        channel(LEGACY_VALID_CHANNEL)?
+            .sample_data
+            .values_as_f32()
+            .map(|v| v != 0.0)
+            .collect()
+    } else {
+        // 0 is "not valid"; anything else (a NaN too, which inspect then reports) is a distance.
+        distance.iter().map(|&d| d != 0.0).collect()
+    };
     Ok(DistanceImage {
         width,
         height,
@@ -158,7 +197,8 @@ pub fn png_header(bytes: &[u8], path: &Path) -> Result<(u32, u32, image::ColorTy
     Ok((w, h, d.color_type()))
 }
 
-/// JSON as WoodScape writes it: keys sorted, four-space indent, a final newline.
+/// Vehicle data JSON: keys sorted, four-space indent, a final newline (calibrations use
+/// WoodScape's two-space layout, `Calibration::to_json`).
 pub fn to_json_pretty<T: Serialize>(value: &T) -> Vec<u8> {
     // Through `Value` so that map keys come out sorted whatever the struct order.
     let value = serde_json::to_value(value).expect("svdist's own types always serialise");

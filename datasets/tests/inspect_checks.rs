@@ -87,6 +87,12 @@ fn a_degenerate_render_fails_inspect() {
         writer::encode_gray16_png(w, h, &vec![0; n]),
     )
     .unwrap();
+    // The polygon, box and motion files that go with no instance.
+    let image = svdist_datasets::layout::image_name(f, cam);
+    let files = svdist_datasets::annotations::encode_files(&image, (w, h), (&void, &vec![0; n]), &[], None);
+    for (kind, bytes) in files.unwrap() {
+        std::fs::write(layout.path(kind, f, cam), bytes).unwrap();
+    }
 
     problems_naming(root, &rgb, "every pixel is the colour [135, 180, 230]");
     problems_naming(root, &prev, "every pixel is the colour");

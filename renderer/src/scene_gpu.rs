@@ -74,8 +74,9 @@ pub struct GpuScene {
 
 fn storage(gpu: &Gpu, label: &str, bytes: &[u8]) -> Result<wgpu::Buffer, RenderError> {
     gpu.fits(&format!("the scene's {label}"), bytes.len() as u64)?;
-    // Empty bindings are not allowed; a scene with no textures still binds four bytes.
-    let bytes = if bytes.is_empty() { &[0u8; 4][..] } else { bytes };
+    // Empty bindings are not allowed, and a binding must hold at least one element of the
+    // shader's array (at most 96 bytes, an instance): an empty scene binds 256 zero bytes.
+    let bytes = if bytes.is_empty() { &[0u8; 256][..] } else { bytes };
     Ok(gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some(label),
         contents: bytes,

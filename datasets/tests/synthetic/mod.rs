@@ -70,7 +70,15 @@ pub fn image_files(plan: &Plan, egos: &[SequenceEgo], frame: u64, cam: CameraNam
     let t = seq.time(k as i64, plan.frame_rate());
     let t_prev = seq.time(k as i64 - 1, plan.frame_rate());
     let ego = &egos[seq.index];
-    vec![
+    let annotations = svdist_datasets::annotations::encode_files(
+        &svdist_datasets::layout::image_name(frame, cam),
+        (w, h),
+        (&class, &instance),
+        &[],
+        ego.body_instance,
+    )
+    .unwrap();
+    let mut files = vec![
         (FileKind::Rgb, writer::encode_rgb_png(w, h, &rgb)),
         (FileKind::Previous, writer::encode_rgb_png(w, h, &previous)),
         (FileKind::GtLabels, writer::encode_gray8_png(w, h, &class)),
@@ -86,7 +94,9 @@ pub fn image_files(plan: &Plan, egos: &[SequenceEgo], frame: u64, cam: CameraNam
             FileKind::VehicleDataPrevious,
             ego.vehicle_file(seq.index, frame, t_prev),
         ),
-    ]
+    ];
+    files.extend(annotations);
+    files
 }
 
 /// Every file of the synthetic dataset, relative path → bytes.
