@@ -30,12 +30,12 @@ enum Command {
     /// Train the distance network (with C_t, or without as the baseline) on a dataset's train split.
     Train(cli::train::TrainArgs),
     /// Evaluate a run on a split: the seven metrics per camera, as a table and JSON.
-    Eval(cli::train::EvalArgs),
+    Eval(cli::eval::EvalArgs),
     /// Predict distance for one image and its calibration: an EXR and a colour-mapped PNG.
-    Predict(cli::train::PredictArgs),
+    Predict(cli::predict::PredictArgs),
     /// The experiments svdist exists for.
     #[command(subcommand)]
-    Experiment(cli::train::ExperimentCommand),
+    Experiment(cli::experiment::ExperimentCommand),
 }
 
 fn main() -> std::process::ExitCode {
@@ -45,10 +45,10 @@ fn main() -> std::process::ExitCode {
         Command::ExportScene(args) => cli::export_scene::run(args),
         Command::Generate(args) => cli::generate::run(args),
         Command::Inspect(args) => cli::inspect::run(args),
-        Command::Train(args) => cli::train::run_train(args),
-        Command::Eval(args) => cli::train::run_eval(args),
-        Command::Predict(args) => cli::train::run_predict(args),
-        Command::Experiment(command) => cli::train::run_experiment(command),
+        Command::Train(args) => cli::train::run(args),
+        Command::Eval(args) => cli::eval::run(args),
+        Command::Predict(args) => cli::predict::run(args),
+        Command::Experiment(command) => cli::experiment::run(command),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -7,7 +7,9 @@ use serde_json::{Map, Value};
 
 use crate::camera::{Camera, Intrinsics};
 use crate::error::CalibrationError;
-use crate::models::*;
+use crate::fs::write_atomic;
+use crate::model::CameraModel;
+use crate::models::RadialPoly;
 use crate::pose::Pose;
 
 /// Camera → vehicle, exactly as stored: quaternion (x, y, z, w) and translation in metres.
@@ -128,22 +130,6 @@ impl Calibration {
     }
 }
 
-/// Writes `bytes` to a temporary file beside `path`, then renames it into place, so that no
-/// partial file ever stands under the final name.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| std::io::Error::other("path has no file name"))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(file_name);
-    tmp_name.push(format!(".{}.tmp", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
-}
-
 struct Reader {
     path: PathBuf,
 }
@@ -221,103 +207,42 @@ impl Reader {
             Some(_) => return Err(self.field("intrinsic.model", "must be a string")),
             None => return Err(self.field("intrinsic.model", "missing")),
         };
-        let f = |key: &str| self.num(i, "intrinsic", key);
         let (width, height) = (self.pixels(i, "width")?, self.pixels(i, "height")?);
-        Ok(match model {
-            "radial_poly" => {
-                let order = match i.get("poly_order") {
-                    None => 4,
-                    Some(v) => match v.as_u64() {
-                        Some(n @ 1..=4) => n as usize,
-                        _ => return Err(self.field("intrinsic.poly_order", format!("must be 1, 2, 3 or 4, got {v}"))),
-                    },
-                };
-                let k = |n: usize| if n <= order { f(&format!("k{n}")) } else { Ok(0.0) };
-                RadialPoly {
-                    k1: k(1)?,
-                    k2: k(2)?,
-                    k3: k(3)?,
-                    k4: k(4)?,
-                    cx_offset: f("cx_offset")?,
-                    cy_offset: f("cy_offset")?,
-                    aspect_ratio: f("aspect_ratio")?,
-                    width,
-                    height,
-                }
-                .into()
+        // WoodScape's optional `poly_order`: the polynomial's coefficients beyond it are absent
+        // and zero.
+        let order = if model == RadialPoly::name() {
+            match i.get("poly_order") {
+                None => 4,
+                Some(v) => match v.as_u64() {
+                    Some(n @ 1..=4) => n as usize,
+                    _ => return Err(self.field("intrinsic.poly_order", format!("must be 1, 2, 3 or 4, got {v}"))),
+                },
             }
-            "ucm" => Ucm {
-                fx: f("fx")?,
-                fy: f("fy")?,
-                cx: f("cx")?,
-                cy: f("cy")?,
-                xi: f("xi")?,
-                width,
-                height,
+        } else {
+            4
+        };
+        let beyond_order = |key: &str| {
+            model == RadialPoly::name()
+                && key
+                    .strip_prefix('k')
+                    .and_then(|n| n.parse::<usize>().ok())
+                    .is_some_and(|n| n > order)
+        };
+        let read = |key: &'static str| {
+            if beyond_order(key) {
+                Ok(0.0)
+            } else {
+                self.num(i, "intrinsic", key)
             }
-            .into(),
-            "eucm" => Eucm {
-                fx: f("fx")?,
-                fy: f("fy")?,
-                cx: f("cx")?,
-                cy: f("cy")?,
-                alpha: f("alpha")?,
-                beta: f("beta")?,
-                width,
-                height,
-            }
-            .into(),
-            "double_sphere" => DoubleSphere {
-                fx: f("fx")?,
-                fy: f("fy")?,
-                cx: f("cx")?,
-                cy: f("cy")?,
-                xi: f("xi")?,
-                alpha: f("alpha")?,
-                width,
-                height,
-            }
-            .into(),
-            "kannala_brandt" => KannalaBrandt {
-                fx: f("fx")?,
-                fy: f("fy")?,
-                cx: f("cx")?,
-                cy: f("cy")?,
-                k1: f("k1")?,
-                k2: f("k2")?,
-                k3: f("k3")?,
-                k4: f("k4")?,
-                width,
-                height,
-            }
-            .into(),
-            "pinhole" => Pinhole {
-                fx: f("fx")?,
-                fy: f("fy")?,
-                cx: f("cx")?,
-                cy: f("cy")?,
-                width,
-                height,
-            }
-            .into(),
-            "stereographic" => Stereographic {
-                fx: f("fx")?,
-                fy: f("fy")?,
-                cx: f("cx")?,
-                cy: f("cy")?,
-                width,
-                height,
-            }
-            .into(),
-            other => {
-                return Err(self.field(
-                    "intrinsic.model",
-                    format!(
-                        "unknown model `{other}`; expected one of radial_poly, ucm, eucm, double_sphere, \
-                         kannala_brandt, pinhole, stereographic"
-                    ),
-                ));
-            }
+        };
+        Intrinsics::from_named_parameters(model, width, height, read).unwrap_or_else(|| {
+            Err(self.field(
+                "intrinsic.model",
+                format!(
+                    "unknown model `{model}`; expected one of {}",
+                    Intrinsics::model_names().join(", ")
+                ),
+            ))
         })
     }
 }

@@ -64,16 +64,57 @@ impl Intrinsics {
     }
 }
 
-macro_rules! impl_from_model {
-    ($($t:ident),*) => {$(
-        impl From<$t> for Intrinsics {
-            fn from(m: $t) -> Self {
-                Intrinsics::$t(m)
+/// `From` every model, and the dispatch by calibration name, for the listed variants (each
+/// named as its model type), in the order of the enum.
+macro_rules! impl_models {
+    ($($t:ident),*) => {
+        $(
+            impl From<$t> for Intrinsics {
+                fn from(m: $t) -> Self {
+                    Intrinsics::$t(m)
+                }
+            }
+        )*
+
+        impl Intrinsics {
+            /// The calibration name of every model, in the order of the enum.
+            pub fn model_names() -> Vec<&'static str> {
+                vec![$(<$t as CameraModel>::name()),*]
+            }
+
+            /// The lens of the model whose calibration name is `model`, for a `width`×`height`
+            /// image, its parameters read one by one by `read` in their declared order (the first
+            /// error stops the reading); `None` for a name no model has. Not yet validated.
+            pub fn from_named_parameters<E>(
+                model: &str,
+                width: u32,
+                height: u32,
+                mut read: impl FnMut(&'static str) -> Result<f64, E>,
+            ) -> Option<Result<Intrinsics, E>> {
+                $(
+                    if model == <$t as CameraModel>::name() {
+                        return Some(read_parameters::<$t, E>(width, height, &mut read));
+                    }
+                )*
+                None
             }
         }
-    )*};
+    };
 }
-impl_from_model!(
+
+fn read_parameters<M: CameraModel + Into<Intrinsics>, E>(
+    width: u32,
+    height: u32,
+    read: &mut impl FnMut(&'static str) -> Result<f64, E>,
+) -> Result<Intrinsics, E> {
+    let values = M::parameter_names()
+        .iter()
+        .map(|&name| read(name))
+        .collect::<Result<Vec<f64>, E>>()?;
+    Ok(M::from_parameters(&values, width, height).into())
+}
+
+impl_models!(
     RadialPoly,
     Ucm,
     Eucm,

@@ -4,7 +4,7 @@
 //! at incidence angle θ and azimuth φ lands at normalised radius ρ(θ) along φ, and the affine
 //! part (focal lengths, principal point) turns that into a pixel. The trait asks each model for
 //! just its radial function, its inverse and its limits; projection itself is written once here,
-//! so every model follows the same pixel convention (DESIGN.md: origin at the centre of the
+//! so every model follows the same pixel convention (docs/DESIGN.md: origin at the centre of the
 //! top-left pixel).
 
 use glam::{DVec2, DVec3};
@@ -34,9 +34,34 @@ impl Affine {
 
 /// A parameterised lens. Implementors hold only their parameters; [`crate::Camera`] wraps one
 /// with its validated limits so that per-pixel work never recomputes them.
+///
+/// Each model declares its calibration name and its parameters once, with `parameters!`
+/// (as basalt's models declare theirs): that one list gives [`CameraModel::model_name`],
+/// [`CameraModel::parameters`], [`CameraModel::name`], [`CameraModel::parameter_names`] and
+/// [`CameraModel::from_parameters`], from which calibration files are read, written and checked.
 pub trait CameraModel {
     /// The `model` value of the calibration JSON.
     fn model_name(&self) -> &'static str;
+
+    /// [`CameraModel::model_name`] without a lens.
+    fn name() -> &'static str
+    where
+        Self: Sized;
+
+    /// The calibration field names of the parameters (all but `width` and `height`), in the order
+    /// of [`CameraModel::parameters`] and [`CameraModel::from_parameters`].
+    fn parameter_names() -> &'static [&'static str]
+    where
+        Self: Sized;
+
+    /// The lens with these parameter values (in the order of [`CameraModel::parameter_names`])
+    /// for a `width`×`height` image; not yet validated (that is [`crate::Camera::new`]'s job).
+    ///
+    /// # Panics
+    /// If `values` does not hold one value per parameter.
+    fn from_parameters(values: &[f64], width: u32, height: u32) -> Self
+    where
+        Self: Sized;
 
     /// Image width and height in pixels.
     fn size(&self) -> (u32, u32);
@@ -56,7 +81,8 @@ pub trait CameraModel {
     /// Parameter checks beyond finiteness: `Err((field, problem))`.
     fn check(&self) -> Result<(), (&'static str, String)>;
 
-    /// Every parameter, with its calibration field name, for finiteness checks and printing.
+    /// Every parameter, with its calibration field name, for finiteness checks, printing and
+    /// calibration files.
     fn parameters(&self) -> Vec<(&'static str, f64)>;
 
     /// The exact intrinsics of this lens for the image resized to `width`×`height`
@@ -74,9 +100,9 @@ pub trait CameraModel {
         self.affine().principal_point()
     }
 
-    /// θ of the image's farthest corner (outer pixel edges), or the model's limit if the corner
-    /// is beyond it.
-    fn corner_theta(&self) -> f64 {
+    /// The normalised radius ρ (in the units of [`Affine`]) of the image's farthest corner,
+    /// taken at the outer pixel edges.
+    fn corner_radius(&self) -> f64 {
         let (w, h) = self.size();
         let affine = self.affine();
         let corners = [
@@ -85,10 +111,16 @@ pub trait CameraModel {
             (-0.5, h as f64 - 0.5),
             (w as f64 - 0.5, h as f64 - 0.5),
         ];
-        let r = corners
+        corners
             .iter()
             .map(|&(u, v)| affine.from_pixel(DVec2::new(u, v)).length())
-            .fold(0.0, f64::max);
+            .fold(0.0, f64::max)
+    }
+
+    /// θ of the image's farthest corner (outer pixel edges), or the model's limit if the corner
+    /// is beyond it.
+    fn corner_theta(&self) -> f64 {
+        let r = self.corner_radius();
         let limit = self.theta_limit();
         self.theta_of_rho(r, limit).unwrap_or(limit)
     }
@@ -191,6 +223,49 @@ macro_rules! affine_model {
     };
 }
 pub(crate) use affine_model;
+
+/// Declares a model's calibration name and its parameters, once, inside its `impl CameraModel`:
+/// `parameters!("ucm": fx, fy, cx, cy, xi);` names the struct's `f64` fields in calibration
+/// order (the struct's other fields are `width` and `height`). It implements
+/// [`CameraModel::model_name`], [`CameraModel::name`], [`CameraModel::parameter_names`],
+/// [`CameraModel::parameters`] and [`CameraModel::from_parameters`].
+macro_rules! parameters {
+    ($name:literal: $($p:ident),+ $(,)?) => {
+        fn model_name(&self) -> &'static str {
+            $name
+        }
+
+        fn name() -> &'static str {
+            $name
+        }
+
+        fn parameter_names() -> &'static [&'static str] {
+            &[$(stringify!($p)),+]
+        }
+
+        fn parameters(&self) -> Vec<(&'static str, f64)> {
+            vec![$((stringify!($p), self.$p)),+]
+        }
+
+        fn from_parameters(values: &[f64], width: u32, height: u32) -> Self {
+            let &[$($p),+] = values else {
+                panic!(
+                    "{}: {} parameter values for the {} parameters {:?}",
+                    $name,
+                    values.len(),
+                    Self::parameter_names().len(),
+                    Self::parameter_names()
+                );
+            };
+            Self {
+                $($p,)+
+                width,
+                height,
+            }
+        }
+    };
+}
+pub(crate) use parameters;
 
 /// The checks shared by (fx, fy, cx, cy) models.
 pub(crate) fn check_focal(fx: f64, fy: f64) -> Result<(), (&'static str, String)> {

@@ -95,7 +95,7 @@ pub struct Mount {
 }
 
 impl Mount {
-    /// WoodScape's nominal mounting positions (DESIGN.md). FV's orientation is WoodScape's
+    /// WoodScape's nominal mounting positions (docs/DESIGN.md). FV's orientation is WoodScape's
     /// published front.json (forward, about 23° down); the others are nominal angles: the mirror
     /// cameras look sideways and steeply down, the rear camera back and down.
     pub fn nominal(name: CameraName) -> Mount {

@@ -32,79 +32,14 @@ fn front_json_reads_and_writes_field_for_field() {
 
 #[test]
 fn every_model_round_trips_through_json() {
-    let models: Vec<Intrinsics> = vec![
-        Ucm {
-            fx: 420.5,
-            fy: 421.0,
-            cx: 640.25,
-            cy: 480.0,
-            xi: 0.8,
-            width: 1280,
-            height: 960,
-        }
-        .into(),
-        Eucm {
-            fx: 360.0,
-            fy: 362.0,
-            cx: 640.0,
-            cy: 480.0,
-            alpha: 0.62,
-            beta: 1.1,
-            width: 1280,
-            height: 960,
-        }
-        .into(),
-        DoubleSphere {
-            fx: 310.0,
-            fy: 311.0,
-            cx: 640.0,
-            cy: 480.0,
-            xi: -0.2,
-            alpha: 0.58,
-            width: 1280,
-            height: 960,
-        }
-        .into(),
-        KannalaBrandt {
-            fx: 330.0,
-            fy: 331.0,
-            cx: 640.0,
-            cy: 480.0,
-            k1: 0.02,
-            k2: -0.004,
-            k3: 0.0006,
-            k4: -0.00005,
-            width: 1280,
-            height: 960,
-        }
-        .into(),
-        Pinhole {
-            fx: 600.0,
-            fy: 598.0,
-            cx: 639.5,
-            cy: 479.5,
-            width: 1280,
-            height: 960,
-        }
-        .into(),
-        Stereographic {
-            fx: 250.0,
-            fy: 251.0,
-            cx: 639.5,
-            cy: 479.5,
-            width: 1280,
-            height: 960,
-        }
-        .into(),
-    ];
-    for m in models {
+    for (_, camera) in svdist_camera::fixtures::every_model(1280, 960) {
         let cal = Calibration {
             name: "X".into(),
             extrinsic: Extrinsic {
                 quaternion: [0.0, 0.0, 0.0, 1.0],
                 translation: [1.0, 2.0, 3.0],
             },
-            camera: Camera::new(m).unwrap(),
+            camera,
         };
         let text = cal.to_json();
         let back = Calibration::from_json(&text, Path::new("x.json")).unwrap();
@@ -212,4 +147,13 @@ fn save_is_atomic_and_loadable() {
         .unwrap_err()
         .to_string();
     assert!(unwritable.contains("cannot write"), "{unwritable}");
+    assert!(
+        unwritable.contains("no/such/dir/fv.json"),
+        "names the path: {unwritable}"
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "nothing left by the failure"
+    );
 }

@@ -9,11 +9,11 @@ use svdist_camera::*;
 const W: u32 = 1280;
 const H: u32 = 966;
 
-/// One realistic lens of every model (and a few parameter regimes), all 1280×966.
+/// One realistic lens of every model ([`svdist_camera::fixtures::every_model`]) and a few more
+/// parameter regimes, all 1280×966.
 fn lenses() -> Vec<(&'static str, Camera)> {
-    let (cx, cy) = (641.3, 482.2);
-    let list: Vec<(&str, Intrinsics)> = vec![
-        ("radial_poly/front.json", RadialPoly::WOODSCAPE_FRONT.into()),
+    let mut list = svdist_camera::fixtures::every_model(W, H);
+    let regimes: Vec<(&str, Intrinsics)> = vec![
         (
             "radial_poly/aspect",
             RadialPoly {
@@ -25,103 +25,25 @@ fn lenses() -> Vec<(&'static str, Camera)> {
             .into(),
         ),
         (
-            "ucm/xi<1",
-            Ucm {
-                fx: 420.0,
-                fy: 424.0,
-                cx,
-                cy,
-                xi: 0.8,
-                width: W,
-                height: H,
-            }
-            .into(),
-        ),
-        (
             "ucm/xi>1",
             Ucm {
                 fx: 1000.0,
                 fy: 1000.0,
-                cx,
-                cy,
+                cx: 641.3,
+                cy: 482.2,
                 xi: 1.6,
                 width: W,
                 height: H,
             }
             .into(),
         ),
-        (
-            "eucm",
-            Eucm {
-                fx: 360.0,
-                fy: 362.0,
-                cx,
-                cy,
-                alpha: 0.62,
-                beta: 1.1,
-                width: W,
-                height: H,
-            }
-            .into(),
-        ),
-        (
-            "double_sphere",
-            DoubleSphere {
-                fx: 310.0,
-                fy: 311.0,
-                cx,
-                cy,
-                xi: -0.2,
-                alpha: 0.58,
-                width: W,
-                height: H,
-            }
-            .into(),
-        ),
-        (
-            "kannala_brandt",
-            KannalaBrandt {
-                fx: 330.0,
-                fy: 331.0,
-                cx,
-                cy,
-                k1: 0.02,
-                k2: -0.004,
-                k3: 0.0006,
-                k4: -0.00005,
-                width: W,
-                height: H,
-            }
-            .into(),
-        ),
-        (
-            "pinhole",
-            Pinhole {
-                fx: 600.0,
-                fy: 598.0,
-                cx,
-                cy,
-                width: W,
-                height: H,
-            }
-            .into(),
-        ),
-        (
-            "stereographic",
-            Stereographic {
-                fx: 250.0,
-                fy: 251.0,
-                cx,
-                cy,
-                width: W,
-                height: H,
-            }
-            .into(),
-        ),
     ];
-    list.into_iter()
-        .map(|(n, i)| (n, Camera::new(i).unwrap_or_else(|e| panic!("{n}: {e}"))))
-        .collect()
+    list.extend(
+        regimes
+            .into_iter()
+            .map(|(n, i)| (n, Camera::new(i).unwrap_or_else(|e| panic!("{n}: {e}")))),
+    );
+    list
 }
 
 fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
@@ -506,4 +428,28 @@ fn ray_channel_order_is_x_y_z() {
     for (c, want) in [n.x, n.y, n.z].into_iter().enumerate() {
         assert!((data[c * 6 + i] as f64 - want).abs() < 1e-7, "{}", RAY_CHANNELS[c]);
     }
+}
+
+#[test]
+fn every_model_is_rebuilt_from_its_declared_parameters() {
+    let every = svdist_camera::fixtures::every_model(W, H);
+    assert_eq!(
+        every.iter().map(|(name, _)| *name).collect::<Vec<_>>(),
+        Intrinsics::model_names(),
+        "the fixture has one lens of every model, in the enum's order"
+    );
+    for (name, cam) in lenses() {
+        let m = cam.model();
+        let values = m.parameters();
+        let (w, h) = m.size();
+        let back = Intrinsics::from_named_parameters(m.model_name(), w, h, |key| {
+            values.iter().find(|(k, _)| *k == key).map(|&(_, v)| v).ok_or(key)
+        })
+        .unwrap_or_else(|| panic!("{name}: no model is called {}", m.model_name()));
+        assert_eq!(back.as_ref(), Ok(cam.intrinsics()), "{name}");
+    }
+    assert_eq!(
+        Intrinsics::from_named_parameters("fisheye", 1, 1, |_| Ok::<f64, ()>(0.0)),
+        None
+    );
 }

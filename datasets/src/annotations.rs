@@ -23,7 +23,7 @@
 //! - **Motion**: gtLabels 0 static, 1 moving (OmniDet's `to_tensor_motion_label` takes any value
 //!   above 0 as motion); rgbLabels black where static and, where moving, the colour that
 //!   `mappers/motion_class_mapping.json` gives the pixel's class, written as `cv2.imwrite` writes
-//!   a listed triple (reversed, [`crate::writer::bgr_on_disk`]).
+//!   a listed triple (reversed, [`crate::codec::bgr_on_disk`]).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -31,8 +31,8 @@ use std::path::Path;
 use serde_json::{Value, json};
 use svdist_scenes::SemanticClass;
 
+use crate::codec::bgr_on_disk;
 use crate::error::{DatasetError, Result};
-use crate::writer::bgr_on_disk;
 
 /// `image_channels` of the polygon files (the RGB images are 3-channel).
 pub const IMAGE_CHANNELS: u64 = 3;
@@ -603,8 +603,8 @@ pub fn encode_files(
     moving: &[u16],
     ego_body: Option<u16>,
 ) -> Result<[(crate::layout::FileKind, Vec<u8>); 4]> {
+    use crate::codec::{encode_gray8_png, encode_rgb_png};
     use crate::layout::FileKind;
-    use crate::writer::{encode_gray8_png, encode_rgb_png};
     let n = (w as usize) * (h as usize);
     if class.len() != n || instance.len() != n {
         return Err(DatasetError::Invalid(format!(
@@ -660,14 +660,14 @@ fn read_png(
             format!("{}: missing", path.display())
         }
     })?;
-    let (hw, hh, _) = crate::writer::png_header(&bytes, path).map_err(|e| e.to_string())?;
+    let (hw, hh, _) = crate::codec::png_header(&bytes, path).map_err(|e| e.to_string())?;
     if (hw, hh) != (w, h) {
         return Err(format!(
             "{}: is {hw}×{hh}, its calibration says {w}×{h}",
             path.display()
         ));
     }
-    let img = crate::writer::decode_png(&bytes, path).map_err(|e| e.to_string())?;
+    let img = crate::codec::decode_png(&bytes, path).map_err(|e| e.to_string())?;
     if img.color() != color || (img.width(), img.height()) != (w, h) {
         return Err(format!("{}: is {:?}, expected {color:?}", path.display(), img.color()));
     }
@@ -720,7 +720,7 @@ pub fn check_files(
         )),
         Ok((bytes, j)) => {
             if let Some((c, i)) = maps {
-                let ego = crate::writer::VehicleData::parse(
+                let ego = crate::codec::VehicleData::parse(
                     &crate::fs::read(&path(FileKind::VehicleData)).unwrap_or_default(),
                     &path(FileKind::VehicleData),
                 )

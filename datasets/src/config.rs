@@ -3,7 +3,6 @@
 //! a preset (`configs/tiny.toml`), the user's file, then flags. Every error names the layer that
 //! set the offending key (a file, a preset, a flag) and the key.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -13,6 +12,7 @@ use svdist_camera::{
 };
 #[cfg(feature = "render")]
 use svdist_renderer::RenderSettings;
+use svdist_scenes::layers::lookup;
 use svdist_scenes::{SceneConfig, SceneKind};
 
 use crate::error::{DatasetError, Result};
@@ -239,18 +239,26 @@ const QUATERNION_NORM_TOLERANCE: f64 = 0.01;
 /// Keys whose tables replace, rather than merge with, the value below them.
 const REPLACED_WHOLE: [&str; 2] = ["orientation", "spread"];
 
-/// The layers of a config and which layer set each key, for error messages.
-struct Layers {
-    table: toml::Table,
-    origins: BTreeMap<String, String>,
+/// The layers of a config and which layer set each key ([`svdist_scenes::layers`]), with errors
+/// as [`DatasetError`]s that name the layer.
+struct Layers(svdist_scenes::layers::Layers);
+
+impl std::ops::Deref for Layers {
+    type Target = svdist_scenes::layers::Layers;
+    fn deref(&self) -> &Self::Target {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Layers {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        &mut self.0
+    }
 }
 
 impl Layers {
     fn new() -> Layers {
-        Layers {
-            table: toml::Table::new(),
-            origins: BTreeMap::new(),
-        }
+        Layers(svdist_scenes::layers::Layers::replacing_whole(&REPLACED_WHOLE))
     }
 
     fn push_text(&mut self, text: &str, origin: &str) -> Result<()> {
@@ -269,66 +277,13 @@ impl Layers {
         Ok(())
     }
 
-    fn push(&mut self, table: toml::Table, origin: &str) {
-        merge(&mut self.table, table, "", origin, &mut self.origins);
-    }
-
-    fn set(&mut self, key: &str, value: toml::Value, origin: &str) {
-        let mut t = toml::Table::new();
-        let parts: Vec<&str> = key.split('.').collect();
-        let mut value = value;
-        for p in parts[1..].iter().rev() {
-            let mut inner = toml::Table::new();
-            inner.insert((*p).to_owned(), value);
-            value = toml::Value::Table(inner);
-        }
-        t.insert(parts[0].to_owned(), value);
-        self.push(t, origin);
-    }
-
     /// The layer that set `key` (or the nearest enclosing table).
     fn origin(&self, key: &str) -> String {
-        let mut k = key;
-        loop {
-            if let Some(o) = self.origins.get(k) {
-                return o.clone();
-            }
-            match k.rsplit_once('.') {
-                Some((parent, _)) => k = parent,
-                None => return "config".into(),
-            }
-        }
+        self.0.origin(key).unwrap_or("config").to_owned()
     }
 
     fn err(&self, key: &str, problem: impl Into<String>) -> DatasetError {
         DatasetError::config(self.origin(key), key, problem)
-    }
-}
-
-fn merge(
-    into: &mut toml::Table,
-    from: toml::Table,
-    prefix: &str,
-    origin: &str,
-    origins: &mut BTreeMap<String, String>,
-) {
-    for (k, v) in from {
-        let path = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        match (into.get_mut(&k), v) {
-            (Some(toml::Value::Table(a)), toml::Value::Table(b)) if !REPLACED_WHOLE.contains(&k.as_str()) => {
-                origins.entry(path.clone()).or_insert_with(|| origin.to_owned());
-                merge(a, b, &path, origin, origins);
-            }
-            (_, v) => {
-                origins.retain(|key, _| !(key == &path || key.starts_with(&format!("{path}."))));
-                origins.insert(path, origin.to_owned());
-                into.insert(k, v);
-            }
-        }
     }
 }
 
@@ -345,16 +300,6 @@ fn typed<T: serde::de::DeserializeOwned>(l: &Layers) -> Result<T> {
         }
         l.err(&key, message)
     })
-}
-
-/// Looks up `a.b.c` in a table.
-fn lookup<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
-    let mut parts = key.split('.');
-    let mut v = table.get(parts.next()?)?;
-    for p in parts {
-        v = v.as_table()?.get(p)?;
-    }
-    Some(v)
 }
 
 impl Default for GenerateConfig {

@@ -8,9 +8,9 @@
 
 use svdist_scenes::{Scene, SceneConfig, Trajectory};
 
+use crate::codec::{self, PoseJson, VehicleData};
 use crate::manifest::{Manifest, SequenceEntry};
 use crate::plan::{scene_kind_name, timestamp_us};
-use crate::writer::{self, PoseJson, VehicleData};
 
 /// The ego vehicle of one sequence's scene.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,7 +73,7 @@ impl SequenceEgo {
 
     /// Its bytes.
     pub fn vehicle_file(&self, sequence: usize, frame: u64, t: f64) -> Vec<u8> {
-        writer::to_json_pretty(&self.vehicle_data(sequence, frame, t))
+        codec::to_json_pretty(&self.vehicle_data(sequence, frame, t))
     }
 }
 

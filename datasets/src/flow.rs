@@ -34,11 +34,11 @@ use rayon::prelude::*;
 use svdist_camera::{Camera, CameraName, Pose};
 use svdist_scenes::{Motion, Scene};
 
+use crate::codec;
 use crate::error::{DatasetError, Result};
 use crate::fs;
 use crate::layout::{FileKind, Layout};
 use crate::reader::Dataset;
-use crate::writer;
 
 /// A point is visible at t′ where the rendered distance there is within this fraction of its
 /// distance ‖X′‖ …
@@ -333,7 +333,7 @@ pub fn encode_kitti_flow_png(flow: &OpticalFlow) -> Vec<u8> {
 
 /// A KITTI flow PNG, decoded: flow (value − 2¹⁵) / 64 where the third channel is not 0.
 pub fn decode_kitti_flow_png(bytes: &[u8], path: &Path) -> Result<OpticalFlow> {
-    let img = writer::decode_png(bytes, path)?;
+    let img = codec::decode_png(bytes, path)?;
     if img.color() != image::ColorType::Rgb16 {
         return Err(DatasetError::corrupt(
             path,
@@ -485,12 +485,12 @@ impl Dataset {
         let optical = |kind: FileKind| -> Result<OpticalFlow> {
             let p = self.layout.path(kind, entry.frame, entry.camera);
             let bytes = fs::read(&p)?;
-            sized(&p, writer::png_header(&bytes, &p).map(|(w, h, _)| (w, h))?, size)?;
+            sized(&p, codec::png_header(&bytes, &p).map(|(w, h, _)| (w, h))?, size)?;
             decode_kitti_flow_png(&bytes, &p)
         };
         let p = self.layout.path(FileKind::SceneFlowForward, entry.frame, entry.camera);
         let bytes = fs::read(&p)?;
-        sized(&p, writer::exr_size(&bytes, &p)?, size)?;
+        sized(&p, codec::exr_size(&bytes, &p)?, size)?;
         Ok(Some(MotionSample {
             backward: optical(FileKind::FlowBackward)?,
             forward: optical(FileKind::FlowForward)?,
@@ -526,7 +526,7 @@ pub fn check_files(
     for kind in [FileKind::FlowBackward, FileKind::FlowForward] {
         let path = layout.path(kind, frame, cam);
         let raw = fs::read(&path).and_then(|b| {
-            let (fw, fh, color) = writer::png_header(&b, &path)?;
+            let (fw, fh, color) = codec::png_header(&b, &path)?;
             if (fw, fh) != (w, h) {
                 return Err(DatasetError::corrupt(
                     &path,
@@ -539,7 +539,7 @@ pub fn check_files(
                     format!("is {color:?}, a KITTI flow PNG is 16-bit RGB (Rgb16)"),
                 ));
             }
-            let img = writer::decode_png(&b, &path)?;
+            let img = codec::decode_png(&b, &path)?;
             if (img.width(), img.height()) != (w, h) || img.color() != image::ColorType::Rgb16 {
                 return Err(DatasetError::corrupt(&path, "decodes to another size or colour type"));
             }
@@ -567,7 +567,7 @@ pub fn check_files(
     }
     let path = layout.path(FileKind::SceneFlowForward, frame, cam);
     let flow = fs::read(&path).and_then(|b| {
-        let size = writer::exr_size(&b, &path)?;
+        let size = codec::exr_size(&b, &path)?;
         if size != (w, h) {
             return Err(DatasetError::corrupt(
                 &path,

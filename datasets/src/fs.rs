@@ -1,47 +1,22 @@
-//! Atomic files: every file is written under a temporary name beside its final one and renamed
-//! into place, so that no partial file ever stands under a final name. Temporary names carry the
-//! host, the process and a counter (`.{name}.{host}-{pid}-{n}.tmp`), so that shards on several
-//! machines writing into one shared folder never collide, and so that a later run can tell which
-//! leftovers of a killed run it may delete.
+//! Atomic files, written through [`svdist_camera::fs::write_atomic`]: every file is written under
+//! a temporary name beside its final one, synced and renamed into place, so that no partial file
+//! ever stands under a final name. Temporary names carry the host, the process and a counter
+//! (`.{name}.{host}-{pid}-{n}.tmp`), so that shards on several machines writing into one shared
+//! folder never collide, and so that a later run can tell which leftovers of a killed run it may
+//! delete: this module parses them back.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+
+pub use svdist_camera::fs::host_tag;
 
 use crate::error::{DatasetError, Result};
 
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// This machine's name, reduced to `[A-Za-z0-9_]` so that it can stand inside a file name.
-pub fn host_tag() -> String {
-    let raw = std::env::var("HOSTNAME")
-        .ok()
-        .filter(|h| !h.trim().is_empty())
-        .or_else(|| std::fs::read_to_string("/etc/hostname").ok())
-        .unwrap_or_else(|| "host".into());
-    let tag: String = raw
-        .trim()
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .take(64)
-        .collect();
-    if tag.is_empty() { "host".into() } else { tag }
-}
-
-/// Writes `bytes` to `path` atomically (temporary name, then rename).
+/// Writes `bytes` to `path` atomically (temporary name, fsync, rename, fsync of the folder).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| DatasetError::Invalid(format!("{}: not a file path", path.display())))?;
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".{}-{}-{n}.tmp", host_tag(), std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    std::fs::write(&tmp, bytes).map_err(|e| DatasetError::write(path, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        DatasetError::write(path, e)
-    })
+    if path.file_name().is_none() {
+        return Err(DatasetError::Invalid(format!("{}: not a file path", path.display())));
+    }
+    svdist_camera::fs::write_atomic(path, bytes).map_err(|e| DatasetError::write(path, e))
 }
 
 /// A leftover temporary file: the final name it stood for and the writer's tag.
@@ -125,5 +100,26 @@ mod tests {
         assert_eq!(t.final_name, "00012_FV.png");
         assert_eq!((t.host.as_str(), t.pid), ("my_host", Some(4242)));
         assert!(parse_temp(Path::new("00012_FV.png")).is_none());
+    }
+
+    #[test]
+    fn the_writers_temporary_names_parse_back_as_ours() {
+        let tmp = svdist_camera::fs::temporary_path(Path::new("rgb_images/00012_FV.png")).unwrap();
+        let t = parse_temp(&tmp).unwrap();
+        assert_eq!(t.final_name, "00012_FV.png");
+        assert_eq!(
+            (t.host.as_str(), t.pid),
+            (host_tag().as_str(), Some(std::process::id()))
+        );
+        assert!(writer_may_be_alive(&t), "this process is alive");
+    }
+
+    #[test]
+    fn a_failed_write_names_the_path_and_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("missing/00012_FV.png");
+        let e = write_atomic(&path, b"x").unwrap_err().to_string();
+        assert!(e.contains("missing/00012_FV.png"), "{e}");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 }

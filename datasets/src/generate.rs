@@ -20,6 +20,7 @@ use svdist_camera::{Calibration, CameraName, Rig};
 use svdist_renderer::{Frame, GpuScene, Renderer};
 use svdist_scenes::Scene;
 
+use crate::codec::{self, VehicleData};
 use crate::config::GenerateConfig;
 use crate::error::{DatasetError, Result};
 use crate::flow::{self, FlowJob};
@@ -27,7 +28,6 @@ use crate::fs::{self, write_atomic};
 use crate::layout::{FileKind, Layout};
 use crate::plan::{Plan, SequencePlan};
 use crate::validate::ImageChecker;
-use crate::writer::{self, VehicleData};
 
 /// The i-th of n disjoint parts of a dataset.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -516,21 +516,21 @@ fn write_frame(layout: &Layout, job: &Job) -> Result<()> {
         let f = &job.frames[i];
         let (w, h) = (f.width, f.height);
         let path = |kind| layout.path(kind, job.frame, cam);
-        write_atomic(&path(FileKind::Rgb), &writer::encode_rgb_png(w, h, &f.rgb))?;
+        write_atomic(&path(FileKind::Rgb), &codec::encode_rgb_png(w, h, &f.rgb))?;
         write_atomic(
             &path(FileKind::Previous),
-            &writer::encode_rgb_png(w, h, &job.previous_rgb[i]),
+            &codec::encode_rgb_png(w, h, &job.previous_rgb[i]),
         )?;
-        write_atomic(&path(FileKind::GtLabels), &writer::encode_gray8_png(w, h, &f.class))?;
+        write_atomic(&path(FileKind::GtLabels), &codec::encode_gray8_png(w, h, &f.class))?;
         write_atomic(
             &path(FileKind::RgbLabels),
-            &writer::encode_rgb_png(w, h, &writer::rgb_labels(&f.class)),
+            &codec::encode_rgb_png(w, h, &codec::rgb_labels(&f.class)),
         )?;
         write_atomic(
             &path(FileKind::Distance),
-            &writer::encode_distance_exr(w, h, &f.distance, &f.valid),
+            &codec::encode_distance_exr(w, h, &f.distance, &f.valid),
         )?;
-        write_atomic(&path(FileKind::Instance), &writer::encode_gray16_png(w, h, &f.instance))?;
+        write_atomic(&path(FileKind::Instance), &codec::encode_gray16_png(w, h, &f.instance))?;
         crate::annotations::write_annotations(
             layout,
             job.frame,
@@ -541,10 +541,10 @@ fn write_frame(layout: &Layout, job: &Job) -> Result<()> {
             job.vehicle.ego_body_instance,
         )?;
         write_atomic(&path(FileKind::Calibration), job.calibrations[i].to_json().as_bytes())?;
-        write_atomic(&path(FileKind::VehicleData), &writer::to_json_pretty(&job.vehicle))?;
+        write_atomic(&path(FileKind::VehicleData), &codec::to_json_pretty(&job.vehicle))?;
         write_atomic(
             &path(FileKind::VehicleDataPrevious),
-            &writer::to_json_pretty(&job.vehicle_previous),
+            &codec::to_json_pretty(&job.vehicle_previous),
         )?;
         if let Some(flow) = &job.flow {
             flow.write(layout, job.frame, i, cam, f)?;

@@ -1,4 +1,4 @@
-//! Where every file of a dataset lives (DESIGN.md, "Data on disk"): WoodScape's folders and
+//! Where every file of a dataset lives (docs/DESIGN.md, "Data on disk"): WoodScape's folders and
 //! names, plus distance, instances and the manifest.
 //!
 //! ```text

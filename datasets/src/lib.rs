@@ -4,11 +4,12 @@
 //!   resumable and shardable.
 //! - [`validate`]: check one (`svdist inspect`); [`preview`]: a contact sheet of one frame.
 //! - [`reader`]: read svdist's layout and the real WoodScape release into samples.
-//! - [`config`], [`plan`], [`layout`], [`manifest`], [`splits`], [`writer`]: the pieces.
+//! - [`config`], [`plan`], [`layout`], [`manifest`], [`splits`], [`codec`]: the pieces.
 //!
 //! Nothing here knows about training frameworks.
 
 pub mod annotations;
+pub mod codec;
 pub mod config;
 pub mod error;
 pub mod expected;
@@ -30,7 +31,6 @@ pub mod resize;
 pub mod source;
 pub mod splits;
 pub mod validate;
-pub mod writer;
 
 pub use config::{GenerateConfig, Overrides, Preset};
 pub use error::{DatasetError, Result};

@@ -331,7 +331,7 @@ impl Manifest {
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {
-        crate::writer::to_json_pretty(self)
+        crate::codec::to_json_pretty(self)
     }
 
     pub fn frame(&self, frame: u64) -> Option<&FrameEntry> {

@@ -4,17 +4,18 @@
 //! instances in their motion colours) with the 2D boxes outlined in white (left empty where the
 //! dataset has no such files). A colour bar with six ticks
 //! labelled in metres (a square-root scale) stands at the right; its top is the frame's
-//! 99th-percentile distance rounded up to 1, 2 or 5 × 10^k. Text uses a built-in 3×5 pixel font,
-//! so no system fonts are needed.
+//! 99th-percentile distance rounded up to 1, 2 or 5 × 10^k. Text uses the 3×5 pixel font
+//! of `svdist_scenes::textures::font`, so no system fonts are needed.
 
 use std::path::Path;
 
 use svdist_camera::CameraName;
+use svdist_scenes::textures::font::glyph;
 
+use crate::codec::{self, encode_rgb_png, rgb_labels};
 use crate::error::{DatasetError, Result};
 use crate::reader::{Dataset, LoadOptions};
 use crate::resize::{resize_nearest, resize_u8};
-use crate::writer::{self, encode_rgb_png, rgb_labels};
 
 /// Widest cell of the sheet, pixels.
 const CELL_WIDTH: u32 = 320;
@@ -103,30 +104,6 @@ impl Canvas {
                 }
             }
         }
-    }
-}
-
-/// 3×5 glyphs, one row of three bits each (most significant bit = left column).
-fn glyph(c: char) -> [u8; 5] {
-    match c {
-        '0' => [0b111, 0b101, 0b101, 0b101, 0b111],
-        '1' => [0b010, 0b110, 0b010, 0b010, 0b111],
-        '2' => [0b111, 0b001, 0b111, 0b100, 0b111],
-        '3' => [0b111, 0b001, 0b111, 0b001, 0b111],
-        '4' => [0b101, 0b101, 0b111, 0b001, 0b001],
-        '5' => [0b111, 0b100, 0b111, 0b001, 0b111],
-        '6' => [0b111, 0b100, 0b111, 0b101, 0b111],
-        '7' => [0b111, 0b001, 0b010, 0b010, 0b010],
-        '8' => [0b111, 0b101, 0b111, 0b101, 0b111],
-        '9' => [0b111, 0b101, 0b111, 0b001, 0b111],
-        '.' => [0b000, 0b000, 0b000, 0b000, 0b010],
-        'm' => [0b000, 0b000, 0b111, 0b111, 0b101],
-        'F' => [0b111, 0b100, 0b110, 0b100, 0b100],
-        'V' => [0b101, 0b101, 0b101, 0b101, 0b010],
-        'M' => [0b101, 0b111, 0b111, 0b101, 0b101],
-        'L' => [0b100, 0b100, 0b100, 0b100, 0b111],
-        'R' => [0b110, 0b101, 0b110, 0b101, 0b101],
-        _ => [0; 5],
     }
 }
 
@@ -261,7 +238,7 @@ pub fn write_contact_sheet(root: &Path, frame: u64, out: &Path) -> Result<()> {
 
 /// Decodes a PNG written by [`contact_sheet`] (for tests).
 pub fn sheet_size(png: &[u8]) -> Result<(u32, u32)> {
-    let img = writer::decode_png(png, Path::new("<contact sheet>"))?;
+    let img = codec::decode_png(png, Path::new("<contact sheet>"))?;
     Ok((img.width(), img.height()))
 }
 

@@ -13,13 +13,13 @@ use std::path::{Path, PathBuf};
 
 use svdist_camera::{Calibration, CameraName, Pose};
 
+use crate::codec::{self, VehicleData};
 use crate::error::{DatasetError, Result};
 use crate::fs;
 use crate::layout::{FileKind, Layout, image_name, parse_image_name};
 use crate::manifest::Manifest;
 use crate::resize::{resize_nearest, resize_u8};
 use crate::splits::{Split, parse_split_file};
-use crate::writer::{self, VehicleData};
 
 /// Which layout a dataset has.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -349,8 +349,8 @@ impl Dataset {
                 let p = self.path(FileKind::Distance, frame, cam);
                 let bytes = fs::read(&p)?;
                 // The header first: a file that declares another size is not decoded.
-                check_size(&p, writer::exr_size(&bytes, &p)?, size)?;
-                let d = writer::decode_distance_exr(&bytes, &p)?;
+                check_size(&p, codec::exr_size(&bytes, &p)?, size)?;
+                let d = codec::decode_distance_exr(&bytes, &p)?;
                 check_size(&p, (d.width, d.height), size)?;
                 let n = size.0 as usize * size.1 as usize;
                 if d.distance.len() != n || d.valid.len() != n {
@@ -407,7 +407,7 @@ impl Dataset {
     /// The motion labels of an image (`motion_annotations/gtLabels`): 0 static, above 0 moving.
     pub fn load_motion(&self, entry: &Entry) -> Result<LabelMap<u8>> {
         let p = self.path(FileKind::MotionGtLabels, entry.frame, entry.camera);
-        let img = writer::decode_png(&fs::read(&p)?, &p)?;
+        let img = codec::decode_png(&fs::read(&p)?, &p)?;
         if img.color() != image::ColorType::L8 {
             return Err(DatasetError::corrupt(
                 &p,
@@ -485,9 +485,9 @@ pub fn neighbour_motion(here: &VehicleData, n: &VehicleData, extrinsic: Pose) ->
 /// nor its pixels allocated).
 fn decode_png_sized(path: &Path, size: (u32, u32)) -> Result<image::DynamicImage> {
     let bytes = fs::read(path)?;
-    let (w, h, _) = writer::png_header(&bytes, path)?;
+    let (w, h, _) = codec::png_header(&bytes, path)?;
     check_size(path, (w, h), size)?;
-    let img = writer::decode_png(&bytes, path)?;
+    let img = codec::decode_png(&bytes, path)?;
     check_size(path, (img.width(), img.height()), size)?;
     Ok(img)
 }

@@ -7,9 +7,9 @@ use svdist_scenes::Scene;
 
 pub use svdist_renderer::{Frame, RenderSettings, Renderer};
 
+use crate::codec::{PoseJson, VehicleData};
 use crate::error::Result;
 use crate::plan::timestamp_us;
-use crate::writer::{PoseJson, VehicleData};
 
 /// The ego vehicle's data at time `t` of a scene: timestamp, speed, pose, and its body's id.
 pub fn vehicle_at(scene: &Scene, t: f64) -> VehicleData {

@@ -20,12 +20,12 @@ use rayon::prelude::*;
 use svdist_camera::{Calibration, CameraName, Extrinsic};
 use svdist_scenes::SemanticClass;
 
+use crate::codec::{self, VehicleData};
 use crate::expected::{SequenceEgo, first_difference};
 use crate::fs;
 use crate::layout::{FileKind, Layout, image_name};
 use crate::manifest::{GENERATOR, Manifest, intrinsic_json};
 use crate::splits::{Split, parse_split_file};
-use crate::writer::{self, VehicleData};
 
 pub const CLASS_COUNT: usize = SemanticClass::ALL.len();
 
@@ -200,7 +200,7 @@ impl ImageChecker {
             let file = path(kind);
             // The header first: a file that declares another size is not decoded (nor allocated).
             let img = fs::read(&file).and_then(|b| {
-                let (hw, hh, _) = writer::png_header(&b, &file)?;
+                let (hw, hh, _) = codec::png_header(&b, &file)?;
                 // A decoder stops after the last pixel; a file cut after that is still cut.
                 if !b.ends_with(&PNG_END) {
                     return Err(crate::DatasetError::corrupt(
@@ -214,7 +214,7 @@ impl ImageChecker {
                         format!("is {hw}×{hh}, its calibration says {w}×{h}"),
                     ));
                 }
-                writer::decode_png(&b, &file)
+                codec::decode_png(&b, &file)
             });
             match img {
                 Err(e) => {
@@ -272,7 +272,7 @@ impl ImageChecker {
         if let Some(colours) = decode(FileKind::RgbLabels, image::ColorType::Rgb8, p)
             && let Some(c) = &classes
         {
-            let expected = writer::rgb_labels(c);
+            let expected = codec::rgb_labels(c);
             if let Some(i) = colours
                 .as_bytes()
                 .chunks_exact(3)
@@ -305,11 +305,11 @@ impl ImageChecker {
         let dist_path = path(FileKind::Distance);
         let distance = fs::read(&dist_path).and_then(|b| {
             // The header first: a file that declares another size is not decoded.
-            let (dw, dh) = writer::exr_size(&b, &dist_path)?;
+            let (dw, dh) = codec::exr_size(&b, &dist_path)?;
             if (dw, dh) != (w, h) {
                 return Ok(Err((dw, dh)));
             }
-            writer::decode_distance_exr(&b, &dist_path).map(Ok)
+            codec::decode_distance_exr(&b, &dist_path).map(Ok)
         });
         // The motion files' checks want the distance's validity.
         let distance_valid: Option<Vec<bool>> = match &distance {
@@ -447,7 +447,7 @@ impl ImageChecker {
                 }
             };
             let want = ego.vehicle_data(entry.sequence, frame, time);
-            if bytes == writer::to_json_pretty(&want) {
+            if bytes == codec::to_json_pretty(&want) {
                 continue;
             }
             let problem = match first_difference(&v, &want) {

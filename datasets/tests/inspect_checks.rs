@@ -9,7 +9,7 @@ use std::path::Path;
 
 use serde_json::{Value, json};
 use svdist_camera::CameraName;
-use svdist_datasets::writer::{self, to_json_pretty};
+use svdist_datasets::codec::{self, to_json_pretty};
 use svdist_datasets::{Dataset, FileKind, Layout, LoadOptions, validate};
 
 fn problems_naming(root: &Path, file: &Path, what: &str) -> Vec<String> {
@@ -61,30 +61,30 @@ fn a_degenerate_render_fails_inspect() {
     let n = (w * h) as usize;
     let sky: Vec<u8> = [135u8, 180, 230].repeat(n);
     let rgb = layout.path(FileKind::Rgb, 1, CameraName::FV);
-    std::fs::write(&rgb, writer::encode_rgb_png(w, h, &sky)).unwrap();
+    std::fs::write(&rgb, codec::encode_rgb_png(w, h, &sky)).unwrap();
     let prev = layout.path(FileKind::Previous, 2, CameraName::MVR);
-    std::fs::write(&prev, writer::encode_rgb_png(w, h, &sky)).unwrap();
+    std::fs::write(&prev, codec::encode_rgb_png(w, h, &sky)).unwrap();
     // No valid pixel, and everything consistent with that (void classes, no instances).
     let (f, cam) = (3, CameraName::RV);
     let void = vec![0u8; n];
     std::fs::write(
         layout.path(FileKind::Distance, f, cam),
-        writer::encode_distance_exr(w, h, &vec![0.0; n], &vec![false; n]),
+        codec::encode_distance_exr(w, h, &vec![0.0; n], &vec![false; n]),
     )
     .unwrap();
     std::fs::write(
         layout.path(FileKind::GtLabels, f, cam),
-        writer::encode_gray8_png(w, h, &void),
+        codec::encode_gray8_png(w, h, &void),
     )
     .unwrap();
     std::fs::write(
         layout.path(FileKind::RgbLabels, f, cam),
-        writer::encode_rgb_png(w, h, &writer::rgb_labels(&void)),
+        codec::encode_rgb_png(w, h, &codec::rgb_labels(&void)),
     )
     .unwrap();
     std::fs::write(
         layout.path(FileKind::Instance, f, cam),
-        writer::encode_gray16_png(w, h, &vec![0; n]),
+        codec::encode_gray16_png(w, h, &vec![0; n]),
     )
     .unwrap();
     // The polygon, box and motion files that go with no instance.

@@ -27,8 +27,8 @@ use proptest::sample::Index;
 use proptest::test_runner::Config as ProptestConfig;
 use serde_json::{Value, json};
 use svdist_camera::CameraName;
+use svdist_datasets::codec;
 use svdist_datasets::layout::parse_image_name;
-use svdist_datasets::writer;
 use svdist_datasets::{Dataset, LoadOptions, validate};
 
 const CASES: u32 = 40;
@@ -323,7 +323,7 @@ impl Edit {
             Edit::Json(pointer, value) => {
                 let mut v = svdist_datasets::json::parse_exact(bytes).unwrap();
                 set(&mut v, pointer, value.clone());
-                writer::to_json_pretty(&v)
+                codec::to_json_pretty(&v)
             }
         }
     }
@@ -534,13 +534,13 @@ impl ImageEdit {
             ImageEdit::Resized { width, height } => {
                 let n = (width * height) as usize;
                 if exr {
-                    return writer::encode_distance_exr(width, height, &vec![2.0; n], &vec![true; n]);
+                    return codec::encode_distance_exr(width, height, &vec![2.0; n], &vec![true; n]);
                 }
-                let (_, _, colour) = writer::png_header(b, file).unwrap();
+                let (_, _, colour) = codec::png_header(b, file).unwrap();
                 match colour {
-                    image::ColorType::L8 => writer::encode_gray8_png(width, height, &vec![1; n]),
-                    image::ColorType::L16 => writer::encode_gray16_png(width, height, &vec![0; n]),
-                    _ => writer::encode_rgb_png(width, height, &(0..n * 3).map(|i| i as u8).collect::<Vec<_>>()),
+                    image::ColorType::L8 => codec::encode_gray8_png(width, height, &vec![1; n]),
+                    image::ColorType::L16 => codec::encode_gray16_png(width, height, &vec![0; n]),
+                    _ => codec::encode_rgb_png(width, height, &(0..n * 3).map(|i| i as u8).collect::<Vec<_>>()),
                 }
             }
             ImageEdit::HeaderSize { width, height } => {

@@ -8,9 +8,9 @@ mod common;
 use common::{assert_same_files, copy_dataset, scratch, tiny};
 use serde_json::json;
 use svdist_camera::CameraName;
+use svdist_datasets::codec::{self, to_json_pretty};
 use svdist_datasets::expected::SequenceEgo;
 use svdist_datasets::validate::ImageChecker;
-use svdist_datasets::writer::{self, to_json_pretty};
 use svdist_datasets::*;
 
 #[test]
@@ -74,7 +74,7 @@ fn edited_vehicle_data_and_blank_renders_are_named_and_repaired() {
     let blank = layout.path(FileKind::Rgb, 6, CameraName::MVR);
     std::fs::write(
         &blank,
-        writer::encode_rgb_png(320, 242, &[135, 180, 230].repeat(320 * 242)),
+        codec::encode_rgb_png(320, 242, &[135, 180, 230].repeat(320 * 242)),
     )
     .unwrap();
 

@@ -10,8 +10,8 @@ use std::path::Path;
 use glam::{DQuat, DVec3, Vec3};
 use svdist_camera::*;
 use svdist_datasets::annotations::{self, Box2d};
+use svdist_datasets::codec;
 use svdist_datasets::layout::{FileKind, Layout};
-use svdist_datasets::writer;
 use svdist_datasets::*;
 use svdist_renderer::{RenderSettings, Renderer, View};
 use svdist_scenes::{Mesh, Motion, Scene, SemanticClass, Texture};
@@ -36,8 +36,8 @@ const WOODSCAPE_RGB_ON_DISK: [(SemanticClass, [u8; 3]); 10] = [
 #[test]
 fn rgb_labels_have_woodscapes_on_disk_colours() {
     let ids: Vec<u8> = WOODSCAPE_RGB_ON_DISK.iter().map(|(c, _)| c.id()).collect();
-    let png = writer::encode_rgb_png(ids.len() as u32, 1, &writer::rgb_labels(&ids));
-    let back = writer::decode_png(&png, Path::new("x")).unwrap().into_rgb8();
+    let png = codec::encode_rgb_png(ids.len() as u32, 1, &codec::rgb_labels(&ids));
+    let back = codec::decode_png(&png, Path::new("x")).unwrap().into_rgb8();
     for (k, (class, want)) in WOODSCAPE_RGB_ON_DISK.iter().enumerate() {
         assert_eq!(back.get_pixel(k as u32, 0).0, *want, "{}", class.name());
     }
@@ -46,7 +46,7 @@ fn rgb_labels_have_woodscapes_on_disk_colours() {
     let layout = Layout::new(root);
     let mut seen = std::collections::BTreeSet::new();
     for cam in CameraName::ALL {
-        let read = |k| writer::decode_png(&std::fs::read(layout.path(k, 0, cam)).unwrap(), Path::new("x")).unwrap();
+        let read = |k| codec::decode_png(&std::fs::read(layout.path(k, 0, cam)).unwrap(), Path::new("x")).unwrap();
         let gt = read(FileKind::GtLabels).into_luma8();
         let rgb = read(FileKind::RgbLabels).into_rgb8();
         for (g, c) in gt.pixels().zip(rgb.pixels()) {
@@ -102,7 +102,7 @@ fn distance_exr_has_the_channel_opencv_reads_bit_exactly() {
         })
         .collect();
     let valid: Vec<bool> = distance.iter().map(|&d| d != 0.0).collect();
-    let exr = writer::encode_distance_exr(w, h, &distance, &valid);
+    let exr = codec::encode_distance_exr(w, h, &distance, &valid);
     let (rw, rh, y) = read_like_opencv(&exr);
     assert_eq!((rw, rh), (w, h));
     assert_eq!(
@@ -110,7 +110,7 @@ fn distance_exr_has_the_channel_opencv_reads_bit_exactly() {
         distance.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
         "bit-exact"
     );
-    let back = writer::decode_distance_exr(&exr, Path::new("x")).unwrap();
+    let back = codec::decode_distance_exr(&exr, Path::new("x")).unwrap();
     assert_eq!((back.distance, back.valid), (distance.clone(), valid.clone()));
 
     // A file of the old layout (`distance` float32 and `valid` half) still reads.
@@ -131,7 +131,7 @@ fn distance_exr_has_the_channel_opencv_reads_bit_exactly() {
     );
     let mut old = std::io::Cursor::new(Vec::new());
     Image::from_layer(layer).write().to_buffered(&mut old).unwrap();
-    let back = writer::decode_distance_exr(old.get_ref(), Path::new("old.exr")).unwrap();
+    let back = codec::decode_distance_exr(old.get_ref(), Path::new("old.exr")).unwrap();
     assert_eq!((back.distance, back.valid), (distance, valid));
 
     // The generated dataset's files too, against the reader's distance.
@@ -244,7 +244,7 @@ fn motion_boxes_and_polygons_are_the_exact_ground_truth() {
     let path = |k| layout.path(k, 0, CameraName::FV);
 
     // Motion: 1 exactly on the moving car's pixels.
-    let motion = writer::decode_png(&std::fs::read(path(FileKind::MotionGtLabels)).unwrap(), Path::new("m"))
+    let motion = codec::decode_png(&std::fs::read(path(FileKind::MotionGtLabels)).unwrap(), Path::new("m"))
         .unwrap()
         .into_luma8()
         .into_raw();
@@ -257,7 +257,7 @@ fn motion_boxes_and_polygons_are_the_exact_ground_truth() {
         let moves = id != 0 && (v != DVec3::ZERO || a != DVec3::ZERO);
         assert_eq!(m == 1, moves, "pixel {k}: instance {id}");
     }
-    let rgb = writer::decode_png(&std::fs::read(path(FileKind::MotionRgbLabels)).unwrap(), Path::new("m"))
+    let rgb = codec::decode_png(&std::fs::read(path(FileKind::MotionRgbLabels)).unwrap(), Path::new("m"))
         .unwrap()
         .into_rgb8();
     for (p, &id) in rgb.pixels().zip(&f.instance) {

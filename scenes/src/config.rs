@@ -1,6 +1,8 @@
-//! Scene configuration: every generator parameter, with defaults, read from TOML. Unknown keys
-//! are errors (a typo must not silently fall back to a default), and every error names the file.
-//! The embedded defaults in `scenes/configs/` list every key.
+//! Scene configuration: every generator parameter, read from TOML. Unknown keys are errors (a
+//! typo must not silently fall back to a default), and every error names the file. The embedded
+//! `scenes/configs/` files are the only source of default values: they list every key, and a
+//! config file is read as a layer over the one of its `kind` ([`crate::layers`]); the code holds
+//! no default of its own.
 
 use std::path::{Path, PathBuf};
 
@@ -8,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::class::SemanticClass;
 use crate::error::{Result, SceneError};
+use crate::layers::{Layers, fill_spanned};
 
 pub const DEFAULT_PARKING_LOT_TOML: &str = include_str!("../configs/parking_lot.toml");
 pub const DEFAULT_STREET_TOML: &str = include_str!("../configs/street.toml");
@@ -27,7 +30,7 @@ pub enum SceneKind {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct SceneConfig {
     pub kind: SceneKind,
     /// Seconds of scripted ego motion (the ego keeps its last speed afterwards).
@@ -48,26 +51,8 @@ pub struct SceneConfig {
     pub source: Option<PathBuf>,
 }
 
-impl Default for SceneConfig {
-    fn default() -> Self {
-        SceneConfig {
-            kind: SceneKind::ParkingLot,
-            duration: 8.0,
-            texture_size: 256,
-            ground_texture_size: 512,
-            lighting: LightingConfig::default(),
-            ego: EgoConfig::default(),
-            actors: ActorsConfig::default(),
-            parking_lot: ParkingLotConfig::default(),
-            street: StreetConfig::default(),
-            assets: AssetsConfig::default(),
-            source: None,
-        }
-    }
-}
-
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct LightingConfig {
     pub sun_elevation_deg: Range,
     pub sun_azimuth_deg: Range,
@@ -81,23 +66,10 @@ pub struct LightingConfig {
     pub warmth: Range,
 }
 
-impl Default for LightingConfig {
-    fn default() -> Self {
-        LightingConfig {
-            sun_elevation_deg: [15.0, 70.0],
-            sun_azimuth_deg: [0.0, 360.0],
-            sun_intensity: [2.2, 3.4],
-            sky_intensity: [0.7, 1.1],
-            ambient_fraction: [0.35, 0.6],
-            warmth: [0.2, 1.0],
-        }
-    }
-}
-
 /// The ego car's body in the vehicle frame (origin on the ground below the rear axle). The
 /// defaults keep WoodScape's nominal camera positions just outside the body.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct EgoConfig {
     /// Body front, metres ahead of the rear axle (FV camera at 3.748).
     pub front: f64,
@@ -110,22 +82,8 @@ pub struct EgoConfig {
     pub paint: Rgb,
 }
 
-impl Default for EgoConfig {
-    fn default() -> Self {
-        EgoConfig {
-            front: 3.70,
-            rear: 1.02,
-            width: 1.80,
-            height: 1.47,
-            wheelbase: 2.70,
-            wheel_radius: 0.32,
-            paint: [0.55, 0.57, 0.6],
-        }
-    }
-}
-
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct ActorsConfig {
     pub vehicle_length: Range,
     pub vehicle_width: Range,
@@ -146,66 +104,8 @@ pub struct ActorsConfig {
     pub tree_height: Range,
 }
 
-impl Default for ActorsConfig {
-    fn default() -> Self {
-        ActorsConfig {
-            vehicle_length: [3.7, 5.1],
-            vehicle_width: [1.65, 1.95],
-            vehicle_height: [1.38, 1.95],
-            vehicle_styles: ["sedan", "hatchback", "suv", "van"].map(String::from).to_vec(),
-            vehicle_colors: vec![
-                [0.85, 0.85, 0.85],
-                [0.08, 0.08, 0.09],
-                [0.55, 0.56, 0.58],
-                [0.62, 0.08, 0.07],
-                [0.10, 0.20, 0.45],
-                [0.75, 0.75, 0.72],
-                [0.25, 0.28, 0.30],
-                [0.15, 0.32, 0.18],
-                [0.80, 0.55, 0.10],
-                [0.35, 0.20, 0.12],
-            ],
-            person_height: [1.55, 1.95],
-            walking_speed: [0.9, 1.6],
-            clothing_colors: vec![
-                [0.10, 0.12, 0.25],
-                [0.70, 0.10, 0.10],
-                [0.85, 0.85, 0.82],
-                [0.15, 0.15, 0.15],
-                [0.20, 0.40, 0.20],
-                [0.80, 0.65, 0.30],
-                [0.35, 0.45, 0.65],
-                [0.55, 0.30, 0.50],
-            ],
-            skin_colors: vec![
-                [0.93, 0.76, 0.64],
-                [0.80, 0.60, 0.45],
-                [0.55, 0.38, 0.26],
-                [0.35, 0.23, 0.16],
-            ],
-            hair_colors: vec![
-                [0.08, 0.06, 0.05],
-                [0.30, 0.20, 0.10],
-                [0.70, 0.55, 0.30],
-                [0.55, 0.55, 0.55],
-            ],
-            bicycle_colors: vec![
-                [0.70, 0.10, 0.10],
-                [0.10, 0.30, 0.60],
-                [0.10, 0.10, 0.10],
-                [0.85, 0.85, 0.85],
-                [0.20, 0.55, 0.30],
-            ],
-            bicycle_speed: [3.0, 5.5],
-            motorcycle_speed: [6.0, 11.0],
-            sign_height: [2.0, 2.5],
-            tree_height: [4.5, 9.0],
-        }
-    }
-}
-
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct ParkingLotConfig {
     /// Aisles run along +x; each has a row of bays on both sides.
     pub aisles: u32,
@@ -240,40 +140,8 @@ pub struct ParkingLotConfig {
     pub ego_hold: f64,
 }
 
-impl Default for ParkingLotConfig {
-    fn default() -> Self {
-        ParkingLotConfig {
-            aisles: 2,
-            bays_per_row: 14,
-            bay_width: 2.6,
-            bay_depth: 5.0,
-            aisle_width: 7.0,
-            perimeter_width: 6.5,
-            occupancy: 0.75,
-            line_width: 0.12,
-            kerb_height: 0.14,
-            kerb_width: 0.18,
-            sidewalk_width: 3.0,
-            border: "mixed".into(),
-            pedestrians: 8,
-            cyclists: 1,
-            motorcyclists: 1,
-            moving_vehicles: 1,
-            light_poles: 6,
-            signs: 4,
-            trees: 8,
-            building_storeys: [1, 4],
-            ego_speed: 3.0,
-            ego_turn_speed: 1.8,
-            ego_deceleration: 0.8,
-            ego_turn_radius: 4.5,
-            ego_hold: 1.0,
-        }
-    }
-}
-
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields)]
 pub struct StreetConfig {
     /// Street length along x, centred on the origin.
     pub length: f64,
@@ -309,42 +177,9 @@ pub struct StreetConfig {
     pub ego_acceleration: f64,
 }
 
-impl Default for StreetConfig {
-    fn default() -> Self {
-        StreetConfig {
-            length: 200.0,
-            lanes_per_direction: 1,
-            lane_width: 3.5,
-            parking_lane_width: 2.3,
-            bike_lane_width: 1.5,
-            sidewalk_width: 3.5,
-            kerb_height: 0.15,
-            kerb_width: 0.2,
-            line_width: 0.15,
-            dash_length: 3.0,
-            dash_gap: 6.0,
-            parked_density: 0.6,
-            moving_vehicles: 4,
-            vehicle_speed: [6.0, 11.0],
-            pedestrians: 10,
-            cyclists: 2,
-            motorcyclists: 2,
-            signs: 6,
-            trees: 10,
-            light_poles: 6,
-            crosswalks: 1,
-            building_storeys: [2, 6],
-            building_gap: [0.0, 4.0],
-            ego_start_speed: 5.0,
-            ego_speed: 8.0,
-            ego_acceleration: 1.0,
-        }
-    }
-}
-
 /// User assets (glTF 2.0 or OBJ) that add to or replace the built-in procedural ones.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AssetsConfig {
     /// Folder holding the files; relative to the config file's folder. Empty: no user assets.
     pub folder: Option<PathBuf>,
@@ -412,9 +247,46 @@ impl SceneConfig {
         c
     }
 
-    /// Parses TOML; `origin` names the text in errors, which give the line, column and key path.
+    /// The embedded defaults of `kind` as a table: its own file, and the other generator's
+    /// section (which a scene of `kind` does not use) from the other kind's file. Every key of
+    /// the config, each written in one file only.
+    fn defaults_table(kind: SceneKind) -> toml::de::DeTable<'static> {
+        let (own, other, section) = match kind {
+            SceneKind::ParkingLot => (DEFAULT_PARKING_LOT_TOML, DEFAULT_STREET_TOML, "street"),
+            SceneKind::Street => (DEFAULT_STREET_TOML, DEFAULT_PARKING_LOT_TOML, "parking_lot"),
+        };
+        let parse = |text| {
+            toml::de::DeTable::parse(text)
+                .expect("embedded config parses")
+                .into_inner()
+        };
+        let mut table = parse(own);
+        let rest = parse(other)
+            .into_iter()
+            .filter(|(k, _)| k.get_ref() == section)
+            .collect();
+        fill_spanned(&mut table, rest);
+        table
+    }
+
+    /// The typed config of a TOML text over the embedded defaults of the `kind` it names (the
+    /// parking lot's where it names none); errors carry spans into `text`. Not validated.
+    fn parse_over_defaults(text: &str) -> std::result::Result<SceneConfig, toml::de::Error> {
+        let mut table = toml::de::DeTable::parse(text)?;
+        let kind = table
+            .get_ref()
+            .get("kind")
+            .and_then(|v| v.get_ref().as_str())
+            .and_then(|k| SceneKind::deserialize(toml::Value::String(k.to_owned())).ok())
+            .unwrap_or_default();
+        fill_spanned(table.get_mut(), Self::defaults_table(kind));
+        SceneConfig::deserialize(toml::de::Deserializer::from(table))
+    }
+
+    /// Parses TOML over the embedded defaults of its kind; `origin` names the text in errors,
+    /// which give the line, column and key path.
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<SceneConfig> {
-        let mut c: SceneConfig = toml::from_str(text).map_err(|e| toml_error(text, origin, &e))?;
+        let mut c = Self::parse_over_defaults(text).map_err(|e| toml_error(text, origin, &e))?;
         c.source = Some(origin.to_path_buf());
         c.validate()?;
         Ok(c)
@@ -437,10 +309,16 @@ impl SceneConfig {
             return Self::from_toml_str(base_text, base_origin);
         }
         // The base alone must parse; its own errors are on its own lines.
-        let mut merged: toml::Table = toml::from_str(base_text).map_err(|e| toml_error(base_text, base_origin, &e))?;
-        let _: SceneConfig = toml::from_str(base_text).map_err(|e| toml_error(base_text, base_origin, &e))?;
-        let mut set = Vec::new();
-        merge_tables(&mut merged, overrides, "", &mut set);
+        const BASE: &str = "base";
+        const OVERRIDES: &str = "overrides";
+        let mut layers = Layers::new();
+        layers.push(
+            toml::from_str(base_text).map_err(|e| toml_error(base_text, base_origin, &e))?,
+            BASE,
+        );
+        Self::parse_over_defaults(base_text).map_err(|e| toml_error(base_text, base_origin, &e))?;
+        layers.push(overrides.clone(), OVERRIDES);
+        let set: Vec<&str> = layers.set_by(OVERRIDES).collect();
         let full = |key: &str| {
             if overrides_prefix.is_empty() {
                 key.to_string()
@@ -449,8 +327,8 @@ impl SceneConfig {
             }
         };
         let by_overrides = |key: &str| {
-            set.iter().any(|p: &String| {
-                p == key
+            set.iter().any(|p| {
+                *p == key
                     || key.starts_with(&format!("{p}."))
                     || key.starts_with(&format!("{p}["))
                     || p.starts_with(&format!("{key}."))
@@ -470,8 +348,8 @@ impl SceneConfig {
                 SceneError::config(base_origin, format!("{at}{message}"))
             }
         };
-        let text = toml::to_string(&merged).map_err(|e| SceneError::config(overrides_origin, e.to_string()))?;
-        let mut c: SceneConfig = toml::from_str(&text).map_err(|e| {
+        let text = toml::to_string(&layers.table).map_err(|e| SceneError::config(overrides_origin, e.to_string()))?;
+        let mut c = Self::parse_over_defaults(&text).map_err(|e| {
             let key = e.span().and_then(|s| key_path_at(&text, s)).unwrap_or_default();
             blame(&key, e.message().trim_end())
         })?;
@@ -996,25 +874,6 @@ fn toml_error(text: &str, origin: &Path, e: &toml::de::Error) -> SceneError {
         format!("line {line}, column {col}: {key}")
     });
     SceneError::config(origin, format!("{}{}", at.unwrap_or_default(), e.message().trim_end()))
-}
-
-/// Merges `from` into `into` (tables key by key, other values replace), recording the dotted
-/// paths it sets.
-fn merge_tables(into: &mut toml::Table, from: &toml::Table, prefix: &str, set: &mut Vec<String>) {
-    for (k, v) in from {
-        let path = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        match (into.get_mut(k), v) {
-            (Some(toml::Value::Table(a)), toml::Value::Table(b)) => merge_tables(a, b, &path, set),
-            _ => {
-                into.insert(k.clone(), v.clone());
-                set.push(path);
-            }
-        }
-    }
 }
 
 /// The dotted key path (`street.length`, `assets.files[0].class`) of the innermost key or value

@@ -6,7 +6,6 @@
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
-use std::io::Write;
 use std::path::Path;
 
 use gltf::json;
@@ -410,34 +409,15 @@ pub fn export_glb_bytes(scene: &Scene, t: f64) -> std::result::Result<Vec<u8>, S
     Ok(out)
 }
 
-/// Writes the scene at time t to `path` as .glb. The file appears complete or not at all: the
-/// bytes go to a temporary file in the same folder that is then renamed.
+/// Writes the scene at time t to `path` as .glb. The file appears complete or not at all
+/// ([`svdist_camera::write_atomic`]: a synced temporary file in the same folder, then renamed).
 pub fn export_glb(scene: &Scene, t: f64, path: &Path) -> Result<()> {
     let bytes = export_glb_bytes(scene, t).map_err(|message| SceneError::Export {
         path: path.to_path_buf(),
         message,
     })?;
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "scene.glb".into());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        SceneError::Write {
-            path: path.to_path_buf(),
-            source,
-        }
+    svdist_camera::write_atomic(path, &bytes).map_err(|source| SceneError::Write {
+        path: path.to_path_buf(),
+        source,
     })
 }

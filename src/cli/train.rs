@@ -1,123 +1,16 @@
-//! `svdist train`, `svdist eval`, `svdist predict`, `svdist experiment`: the distance network,
-//! supervised, self-supervised or both.
+//! `svdist train`: the distance network, supervised, self-supervised or both.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use burn::prelude::Device;
-use svdist_datasets::Split;
 use svdist_datasets::online::{OnlineConfig, OnlineSource};
 use svdist_datasets::{GenerateConfig, Overrides, Preset, SampleSource};
+use svdist_trainer::DeviceKind;
 use svdist_trainer::model::CameraInput;
-use svdist_trainer::model::EncoderKind;
-use svdist_trainer::self_supervised::{Mode, PoseSource};
+use svdist_trainer::self_supervised::Mode;
 use svdist_trainer::training::{TrainConfig, latest_checkpoint, run_config, train, train_from};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum ModeArg {
-    Supervised,
-    SelfSupervised,
-    Hybrid,
-}
-
-impl From<ModeArg> for Mode {
-    fn from(m: ModeArg) -> Mode {
-        match m {
-            ModeArg::Supervised => Mode::Supervised,
-            ModeArg::SelfSupervised => Mode::SelfSupervised,
-            ModeArg::Hybrid => Mode::Hybrid,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum PoseArg {
-    /// The ground-truth ego poses.
-    Gt,
-    /// The pose network, metric through the ego speed.
-    Net,
-}
-
-impl From<PoseArg> for PoseSource {
-    fn from(p: PoseArg) -> PoseSource {
-        match p {
-            PoseArg::Gt => PoseSource::Gt,
-            PoseArg::Net => PoseSource::Net,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum EncoderArg {
-    Resnet,
-    San,
-}
-
-impl From<EncoderArg> for EncoderKind {
-    fn from(e: EncoderArg) -> EncoderKind {
-        match e {
-            EncoderArg::Resnet => EncoderKind::Resnet,
-            EncoderArg::San => EncoderKind::San,
-        }
-    }
-}
-
-/// The training flags `train` and `experiment` share.
-#[derive(clap::Args, Clone, Debug, Default)]
-pub struct ObjectiveArgs {
-    /// What the distance network learns from.
-    #[arg(long, value_enum)]
-    pub mode: Option<ModeArg>,
-    /// Where the relative pose of self-supervised training comes from.
-    #[arg(long, value_enum)]
-    pub pose: Option<PoseArg>,
-    /// The multi-task network: a semantic decoder (WoodScape's ten classes) that guides the distance
-    /// decoder through pixel-adaptive convolutions, with Kendall's weighting and μ_t.
-    #[arg(long)]
-    pub semantic: bool,
-    #[arg(long, value_enum)]
-    pub encoder: Option<EncoderArg>,
-}
-
-impl ObjectiveArgs {
-    pub fn apply(&self, config: &mut TrainConfig) {
-        if let Some(m) = self.mode {
-            config.mode = m.into();
-        }
-        if let Some(p) = self.pose {
-            config.self_supervised.pose = p.into();
-        }
-        if self.semantic {
-            config.model.semantic = true;
-            config.model.guidance = true;
-        }
-        if let Some(e) = self.encoder {
-            config.model.encoder = e.into();
-        }
-    }
-}
-
-/// The device the network runs on: the CPU backend (flex) unless built with a GPU feature and asked.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum DeviceKind {
-    Cpu,
-    #[cfg(feature = "wgpu")]
-    Wgpu,
-    #[cfg(feature = "cuda")]
-    Cuda,
-}
-
-impl DeviceKind {
-    pub fn device(self) -> Device {
-        match self {
-            DeviceKind::Cpu => Device::flex(),
-            #[cfg(feature = "wgpu")]
-            DeviceKind::Wgpu => Device::wgpu(Default::default()),
-            #[cfg(feature = "cuda")]
-            DeviceKind::Cuda => Device::cuda(0),
-        }
-    }
-}
+use super::objective::ObjectiveArgs;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum CameraInputArg {
@@ -202,7 +95,7 @@ pub fn parse_size(text: &str) -> Result<(u32, u32)> {
     Ok((w.parse().context("--size width")?, h.parse().context("--size height")?))
 }
 
-pub fn run_train(args: &TrainArgs) -> Result<()> {
+pub fn run(args: &TrainArgs) -> Result<()> {
     // (clap's `requires` cannot name a plain flag: a flag is always "present" with its default.)
     let online_only =
         args.world.is_some() || args.world_preset.is_some() || args.pool.is_some() || args.renew_every.is_some();
@@ -234,7 +127,7 @@ pub fn run_train(args: &TrainArgs) -> Result<()> {
                 online.neighbours = c.mode != Mode::Supervised;
                 online.pool = pool.unwrap_or(online.pool);
                 online.renew_every = renew_every.unwrap_or(online.renew_every);
-                let source = OnlineSource::new(online).map_err(|e| svdist_trainer::TrainError::Data(e.to_string()))?;
+                let source = OnlineSource::new(online)?;
                 Ok(Box::new(source) as Box<dyn SampleSource>)
             };
             let bars = indicatif::MultiProgress::new();
@@ -395,204 +288,4 @@ fn differences(stored: &serde_json::Value, asked: &serde_json::Value, prefix: &s
         (s, a) if s == a => Vec::new(),
         (s, a) => vec![format!("`{prefix}` {s} → {a}")],
     }
-}
-
-#[derive(clap::Args)]
-pub struct EvalArgs {
-    #[arg(long)]
-    pub run: PathBuf,
-    #[arg(long)]
-    pub data: PathBuf,
-    /// train, val or test_unseen.
-    #[arg(long, default_value = "test_unseen")]
-    pub split: String,
-    /// Scale each prediction by median(gt)/median(pred) first (for self-supervised runs).
-    #[arg(long)]
-    pub median_scaling: bool,
-    /// Where to write the JSON report (default: RUN/eval-SPLIT.json).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "cpu")]
-    pub device: DeviceKind,
-}
-
-pub fn parse_split(text: &str) -> Result<Split> {
-    match Split::ALL.into_iter().find(|s| s.as_str() == text) {
-        Some(s) => Ok(s),
-        None => bail!("unknown split `{text}`; expected train, val or test_unseen"),
-    }
-}
-
-pub fn run_eval(args: &EvalArgs) -> Result<()> {
-    let split = parse_split(&args.split)?;
-    let report =
-        svdist_trainer::eval::evaluate(&args.run, &args.data, split, args.median_scaling, &args.device.device())?;
-    println!(
-        "{} on {} ({}):\n{}",
-        args.run.display(),
-        args.data.display(),
-        split.as_str(),
-        report.table()
-    );
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| args.run.join(format!("eval-{}.json", split.as_str())));
-    let json = serde_json::to_vec_pretty(&report)?;
-    svdist_camera::write_atomic(&out, &json).with_context(|| format!("writing {}", out.display()))?;
-    println!("written to {}", out.display());
-    Ok(())
-}
-
-#[derive(clap::Args)]
-pub struct PredictArgs {
-    #[arg(long)]
-    pub run: PathBuf,
-    /// An RGB PNG.
-    #[arg(long)]
-    pub image: PathBuf,
-    /// Its WoodScape calibration JSON (same size as the image).
-    #[arg(long)]
-    pub calib: PathBuf,
-    /// Output prefix: writes PREFIX.exr (metres) and PREFIX.png (colour-mapped, 0–40 m).
-    #[arg(long)]
-    pub out: PathBuf,
-    #[arg(long, value_enum, default_value = "cpu")]
-    pub device: DeviceKind,
-}
-
-pub fn run_predict(args: &PredictArgs) -> Result<()> {
-    let p = svdist_trainer::inference::predict(&args.run, &args.image, &args.calib, &args.device.device())?;
-    let valid = vec![true; p.distance.len()];
-    let exr = args.out.with_extension("exr");
-    let png = args.out.with_extension("png");
-    let bytes = svdist_datasets::writer::encode_distance_exr(p.width, p.height, &p.distance, &valid);
-    svdist_camera::write_atomic(&exr, &bytes).with_context(|| format!("writing {}", exr.display()))?;
-    let rgb: Vec<u8> = p
-        .distance
-        .iter()
-        .flat_map(|&d| svdist_datasets::preview::distance_colour(d, 40.0))
-        .collect();
-    let bytes = svdist_datasets::writer::encode_rgb_png(p.width, p.height, &rgb);
-    svdist_camera::write_atomic(&png, &bytes).with_context(|| format!("writing {}", png.display()))?;
-    println!("{} and {} ({}×{})", exr.display(), png.display(), p.width, p.height);
-    Ok(())
-}
-
-#[derive(clap::Subcommand)]
-pub enum ExperimentCommand {
-    /// Train with and without C_t on the train lenses, test on seen and unseen lenses, report.
-    Generalisation(GeneralisationArgs),
-    /// Camera input (none, ct, rays) × number of training lenses (N, and online) × seeds, tested
-    /// on the training region, an interpolation band and an extrapolation shell of lens space.
-    LensDiversity(LensDiversityArgs),
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum DiversityPresetArg {
-    /// Seconds: a smoke run.
-    Tiny,
-    /// About an hour on two CPU cores.
-    Cpu,
-    /// For a GPU machine.
-    Full,
-}
-
-#[derive(clap::Args)]
-pub struct LensDiversityArgs {
-    #[arg(long, value_enum, default_value = "cpu")]
-    pub preset: DiversityPresetArg,
-    /// Where the datasets, the runs and the report go (everything is resumable).
-    #[arg(long, default_value = "experiments/lens-diversity")]
-    pub out: PathBuf,
-    #[arg(long)]
-    pub steps: Option<usize>,
-    #[arg(long)]
-    pub seeds: Option<usize>,
-    #[arg(long, value_enum, default_value = "cpu")]
-    pub device: DeviceKind,
-}
-
-fn run_lens_diversity(args: &LensDiversityArgs) -> Result<()> {
-    use crate::experiment::lens_diversity::{DiversityPreset, run_lens_diversity};
-    let mut settings = match args.preset {
-        DiversityPresetArg::Tiny => DiversityPreset::Tiny,
-        DiversityPresetArg::Cpu => DiversityPreset::Cpu,
-        DiversityPresetArg::Full => DiversityPreset::Full,
-    }
-    .settings();
-    if let Some(s) = args.steps {
-        settings.train.steps = s;
-        settings.train.checkpoint_every = settings.train.checkpoint_every.min(s);
-    }
-    if let Some(n) = args.seeds {
-        settings.seeds = n;
-    }
-    let report = run_lens_diversity(&args.out, &settings, &args.device.device())?;
-    print_report(&report.markdown, &report.report_path, report.seconds);
-    Ok(())
-}
-
-/// An experiment's report, where it was written, and how long the invocation took.
-fn print_report(markdown: &str, path: &std::path::Path, seconds: f64) {
-    println!("{markdown}\nreport: {} ({seconds:.0} s)", path.display());
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum PresetArg {
-    Cpu,
-    Full,
-}
-
-#[derive(clap::Args)]
-pub struct GeneralisationArgs {
-    /// `cpu`: about an hour or less on two cores; `full`: the real study (three seeds).
-    #[arg(long, value_enum, default_value = "cpu")]
-    pub preset: PresetArg,
-    /// The lens spread of the generated dataset.
-    #[arg(long, default_value = "woodscape", value_parser = ["woodscape", "wide"])]
-    pub spread: String,
-    /// Where the dataset, the runs and the report go (everything is resumable).
-    #[arg(long, default_value = "experiments/generalisation")]
-    pub out: PathBuf,
-    /// Use this dataset instead of generating one.
-    #[arg(long)]
-    pub data: Option<PathBuf>,
-    #[arg(long)]
-    pub steps: Option<usize>,
-    #[arg(long)]
-    pub seeds: Option<usize>,
-    #[command(flatten)]
-    pub objective: ObjectiveArgs,
-    #[arg(long, value_enum, default_value = "cpu")]
-    pub device: DeviceKind,
-}
-
-pub fn run_experiment(command: &ExperimentCommand) -> Result<()> {
-    let args = match command {
-        ExperimentCommand::Generalisation(args) => args,
-        ExperimentCommand::LensDiversity(args) => return run_lens_diversity(args),
-    };
-    use crate::experiment::generalisation::{ExperimentOptions, ExperimentPreset, run_generalisation};
-    let mut settings = match args.preset {
-        PresetArg::Cpu => ExperimentPreset::Cpu,
-        PresetArg::Full => ExperimentPreset::Full,
-    }
-    .settings();
-    if let Some(s) = args.steps {
-        settings.train.steps = s;
-    }
-    if let Some(n) = args.seeds {
-        settings.seeds = n;
-    }
-    args.objective.apply(&mut settings.train);
-    let options = ExperimentOptions {
-        out: args.out.clone(),
-        spread: args.spread.clone(),
-        data: args.data.clone(),
-        settings,
-    };
-    let report = run_generalisation(&options, &args.device.device())?;
-    print_report(&report.markdown, &report.report_path, report.seconds);
-    Ok(())
 }

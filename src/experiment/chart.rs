@@ -55,7 +55,7 @@ fn width(groups: usize) -> u32 {
 pub fn bar_chart(title: &str, y_label: &str, groups: &[Group], path: &Path) -> anyhow::Result<()> {
     let (w, h, rgb) = render(title, y_label, groups, font_loaded())
         .map_err(|e| anyhow::anyhow!("{}: drawing the chart: {e}", path.display()))?;
-    let png = svdist_datasets::writer::encode_rgb_png(w, h, &rgb);
+    let png = svdist_datasets::codec::encode_rgb_png(w, h, &rgb);
     write_atomic(path, &png).with_context(|| format!("{}: writing the chart", path.display()))
 }
 
@@ -249,7 +249,7 @@ pub fn line_chart(
 ) -> anyhow::Result<()> {
     let (w, h, rgb) = render_lines(panels, x_label, y_label, x_ticks, font_loaded())
         .map_err(|e| anyhow::anyhow!("{}: drawing the chart: {e}", path.display()))?;
-    let png = svdist_datasets::writer::encode_rgb_png(w, h, &rgb);
+    let png = svdist_datasets::codec::encode_rgb_png(w, h, &rgb);
     write_atomic(path, &png).with_context(|| format!("{}: writing the chart", path.display()))
 }
 
@@ -476,7 +476,7 @@ mod tests {
         let path = dir.path().join("chart.png");
         bar_chart("Abs Rel", "Abs Rel", &groups(0.02), &path).unwrap();
         let bytes = std::fs::read(&path).unwrap();
-        let img = svdist_datasets::writer::decode_png(&bytes, &path).unwrap().to_rgb8();
+        let img = svdist_datasets::codec::decode_png(&bytes, &path).unwrap().to_rgb8();
         let (w, h) = (img.width(), img.height());
         assert_eq!((w, h), (width(2), HEIGHT));
         let pixels = img.into_raw();
@@ -715,7 +715,7 @@ mod tests {
         )
         .unwrap();
         let bytes = std::fs::read(&path).unwrap();
-        let img = svdist_datasets::writer::decode_png(&bytes, &path).unwrap().to_rgb8();
+        let img = svdist_datasets::codec::decode_png(&bytes, &path).unwrap().to_rgb8();
         assert_eq!((img.width(), img.height()), (2 * PANEL_WIDTH, LINES_HEIGHT));
         let (w, pixels) = (img.width(), img.into_raw());
         assert!(pixels_of(w, &pixels, PALETTE[0]).0 > 200 && pixels_of(w, &pixels, PALETTE[1]).0 > 200);

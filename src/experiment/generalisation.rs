@@ -11,7 +11,7 @@ use svdist_camera::{CameraName, write_atomic};
 use svdist_datasets::{Dataset, Filter, GenerateConfig, GenerateOptions, Overrides, Preset, Split, generate};
 
 use svdist_trainer::TrainError;
-use svdist_trainer::data::{ItemOptions, load_items_with};
+use svdist_trainer::data::{ItemOptions, load_items_with, unnormalise};
 use svdist_trainer::eval::{EvalReport, evaluate, load_model, predict_items};
 use svdist_trainer::metrics::DistanceMetrics;
 use svdist_trainer::model::ModelConfig;
@@ -123,12 +123,11 @@ pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> anyho
                 spread: Some(options.spread.clone()),
                 ..Default::default()
             };
-            let config =
-                GenerateConfig::load(Preset::Default, None, &overrides).map_err(|e| TrainError::Data(e.to_string()))?;
+            let config = GenerateConfig::load(Preset::Default, None, &overrides)?;
             let mut generate_options = GenerateOptions::new(&data);
             generate_options.progress = true;
             // Resumable: a dataset already complete on disk is only checked.
-            generate(&config, &generate_options).map_err(|e| TrainError::Data(e.to_string()))?;
+            generate(&config, &generate_options)?;
             data
         }
     };
@@ -334,7 +333,7 @@ fn chart(cells: &BTreeMap<(usize, usize, usize, String), Cell>, q: usize, path: 
 /// The first unseen-lens image of each camera: RGB, ground truth, and the prediction of each
 /// variant, colour-mapped 0–40 m, one row per camera.
 fn samples(data: &Path, runs: &[PathBuf], out: &Path, device: &Device) -> anyhow::Result<()> {
-    let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
+    let dataset = Dataset::open(data)?;
     let mut picked = Vec::new();
     for cam in CameraName::ALL {
         let filter = Filter {
@@ -380,13 +379,13 @@ fn samples(data: &Path, runs: &[PathBuf], out: &Path, device: &Device) -> anyhow
     for (row, item) in items.iter().enumerate() {
         let n = w * h;
         put(row, 0, &|i| {
-            std::array::from_fn(|c| ((item.image[c * n + i] * 0.225 + 0.45).clamp(0.0, 1.0) * 255.0) as u8)
+            std::array::from_fn(|c| (unnormalise(item.image[c * n + i]).clamp(0.0, 1.0) * 255.0) as u8)
         });
         put(row, 1, &|i| colour(item.distance[i], item.valid[i]));
         for (r, p) in preds.iter().enumerate() {
             put(row, 2 + r, &|i| colour(p[row][i], item.valid[i]));
         }
     }
-    let png = svdist_datasets::writer::encode_rgb_png((columns * w) as u32, (items.len() * h) as u32, &sheet);
+    let png = svdist_datasets::codec::encode_rgb_png((columns * w) as u32, (items.len() * h) as u32, &sheet);
     Ok(write_atomic(out, &png).map_err(|e| TrainError::io(out, e))?)
 }

@@ -26,7 +26,7 @@ use svdist_datasets::online::{OnlineConfig, OnlineSource};
 use svdist_datasets::{
     Dataset, Filter, GenerateConfig, GenerateOptions, Overrides, Preset, SampleSource, Split, generate,
 };
-use svdist_trainer::data::{ItemOptions, load_items_with};
+use svdist_trainer::data::{ItemOptions, load_items_with, unnormalise};
 use svdist_trainer::eval::{EvalReport, evaluate_filter, load_model, predict_items};
 use svdist_trainer::metrics::DistanceMetrics;
 use svdist_trainer::model::{CameraInput, ModelConfig};
@@ -419,8 +419,7 @@ fn run_one(
                 let open = move |c: &TrainConfig| {
                     let mut online = online;
                     online.seed = c.seed;
-                    let source =
-                        OnlineSource::new(online).map_err(|e| svdist_trainer::TrainError::Data(e.to_string()))?;
+                    let source = OnlineSource::new(online)?;
                     Ok(Box::new(source) as Box<dyn SampleSource>)
                 };
                 train_from(run, &config, resume, device, Path::new(""), open, bars)?
@@ -726,9 +725,7 @@ fn samples(
                 if col == 0 {
                     let plane = w * h;
                     put(0, &|i| {
-                        std::array::from_fn(|c| {
-                            ((item.image[c * plane + i] * 0.225 + 0.45).clamp(0.0, 1.0) * 255.0) as u8
-                        })
+                        std::array::from_fn(|c| (unnormalise(item.image[c * plane + i]).clamp(0.0, 1.0) * 255.0) as u8)
                     });
                     put(1, &|i| colour(item.distance[i], item.valid[i]));
                 }
@@ -739,6 +736,6 @@ fn samples(
         }
     }
     let rgb: Vec<u8> = rows.iter().flatten().flatten().copied().collect();
-    let png = svdist_datasets::writer::encode_rgb_png((columns * w) as u32, (rows.len() * h) as u32, &rgb);
+    let png = svdist_datasets::codec::encode_rgb_png((columns * w) as u32, (rows.len() * h) as u32, &rgb);
     write_atomic(path, &png).with_context(|| format!("writing {}", path.display()))
 }

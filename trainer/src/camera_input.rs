@@ -9,6 +9,9 @@
 //!
 //! All three feed the same six channels, so the networks are the same architecture: the same
 //! seed gives the same initial weights, and a comparison differs in what the channels carry only.
+//!
+//! This is the trainer's one place for C_t: its channel count, its scales, the per-lens host
+//! arrays ([`camera_channels`]) and a batch's device tensors ([`camera_tensors`]).
 
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -16,14 +19,18 @@ use svdist_camera::{Camera, CameraTensor, tensor::ray_channels};
 
 use crate::error::TrainError;
 
-/// Channels of the camera input: C_t's six (cc_x, cc_y, a_x, a_y, nc_x, nc_y).
-pub const CAMERA_CHANNELS: usize = svdist_camera::tensor::CHANNELS.len();
+/// Channels of the camera input: C_t's six (cc_x, cc_y, a_x, a_y, nc_x, nc_y), whatever it carries.
+pub const CT_CHANNELS: usize = svdist_camera::tensor::CHANNELS.len();
 
 /// Scales of the camera input: index k is at 1/2^k of the network's input size, k = 0..=4.
 pub const SCALES: usize = 5;
 
 /// A batch's camera input at the scales the network needs, each `[batch, 6, h/2^k, w/2^k]`.
 pub type CameraTensors = [Tensor<4>; SCALES];
+
+/// One image's camera input in host memory, [`camera_channels`]' output: scale k is
+/// `[6][h/2^k][w/2^k]`.
+pub type CameraChannels = [Vec<f32>; SCALES];
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -52,7 +59,7 @@ impl CameraInput {
     pub fn informative_channels(self) -> usize {
         match self {
             CameraInput::None => 0,
-            CameraInput::Ct => CAMERA_CHANNELS,
+            CameraInput::Ct => CT_CHANNELS,
             CameraInput::Rays => svdist_camera::tensor::RAY_CHANNELS.len(),
         }
     }
@@ -76,28 +83,36 @@ impl std::str::FromStr for CameraInput {
 
 /// The camera input of a lens at the five scales, each `[6][h/2^k][w/2^k]`, from the calibration
 /// scaled exactly to each scale (never from a resized tensor).
-pub fn camera_channels(camera: &Camera, input: CameraInput) -> Result<[Vec<f32>; SCALES], TrainError> {
+pub fn camera_channels(camera: &Camera, input: CameraInput) -> Result<CameraChannels, TrainError> {
     let (w, h) = camera.size();
-    let mut out: [Vec<f32>; SCALES] = Default::default();
+    let mut out: CameraChannels = Default::default();
     for (k, slot) in out.iter_mut().enumerate() {
         let (sw, sh) = (w >> k, h >> k);
         let plane = (sw * sh) as usize;
         *slot = match input {
-            CameraInput::None => vec![0.0; CAMERA_CHANNELS * plane],
-            CameraInput::Ct => {
-                CameraTensor::at_size(camera, sw, sh)
-                    .map_err(|e| TrainError::Data(e.to_string()))?
-                    .data
-            }
+            CameraInput::None => vec![0.0; CT_CHANNELS * plane],
+            CameraInput::Ct => CameraTensor::at_size(camera, sw, sh)?.data,
             CameraInput::Rays => {
-                let scaled = camera.resized(sw, sh).map_err(|e| TrainError::Data(e.to_string()))?;
+                let scaled = camera.resized(sw, sh)?;
                 let mut data = ray_channels(&scaled);
-                data.resize(CAMERA_CHANNELS * plane, 0.0);
+                data.resize(CT_CHANNELS * plane, 0.0);
                 data
             }
         };
     }
     Ok(out)
+}
+
+/// A batch's camera input on `device`: the [`camera_channels`] of images of `width`×`height`,
+/// stacked in order.
+pub fn camera_tensors(channels: &[&CameraChannels], width: usize, height: usize, device: &Device) -> CameraTensors {
+    std::array::from_fn(|k| {
+        let data: Vec<f32> = channels.iter().flat_map(|c| c[k].iter().copied()).collect();
+        Tensor::from_data(
+            TensorData::new(data, [channels.len(), CT_CHANNELS, height >> k, width >> k]),
+            device,
+        )
+    })
 }
 
 #[cfg(test)]
@@ -115,7 +130,7 @@ mod tests {
         for (k, t) in rays.iter().enumerate() {
             let (w, h) = (64usize >> k, 48usize >> k);
             let plane = w * h;
-            assert_eq!(t.len(), CAMERA_CHANNELS * plane);
+            assert_eq!(t.len(), CT_CHANNELS * plane);
             let scaled = camera.resized(w as u32, h as u32).unwrap();
             for v in 0..h {
                 for u in 0..w {

@@ -22,9 +22,10 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use svdist_camera::write_atomic;
 
+use crate::camera_input::{CT_CHANNELS, SCALES};
 use crate::data::normalise;
 use crate::error::TrainError;
-use crate::model::{CLASSES, CT_CHANNELS, LOGIT_OFFSET, MAX_DISTANCE, MIN_DISTANCE, ModelConfig, SIZE_MULTIPLE};
+use crate::model::{CLASSES, LOGIT_OFFSET, MAX_DISTANCE, MIN_DISTANCE, ModelConfig, SIZE_MULTIPLE};
 
 /// The weights, for other tools.
 pub const MODEL_SAFETENSORS: &str = "model.safetensors";
@@ -411,7 +412,7 @@ impl ModelMetadata {
                 image_mean: -black * image_std,
                 image_std,
                 camera_channels: CT_CHANNELS,
-                camera_scales: crate::camera_input::SCALES,
+                camera_scales: SCALES,
             },
             output: OutputSpec {
                 min_distance: MIN_DISTANCE,

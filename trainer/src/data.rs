@@ -9,13 +9,14 @@ use svdist_camera::{Camera, CameraName, Pose};
 use svdist_datasets::reader::NeighbourMotion;
 use svdist_datasets::{Dataset, Entry, LoadOptions, Sample};
 
-use crate::camera_input::{CameraInput, camera_channels};
+use crate::camera_input::{CameraChannels, CameraInput, CameraTensors, camera_channels, camera_tensors};
 use crate::error::TrainError;
-use crate::model::{CT_CHANNELS, CameraTensors, SIZE_MULTIPLE};
+use crate::model::SIZE_MULTIPLE;
 
-/// ImageNet-style normalisation, as monodepth's encoders expect.
-const MEAN: f32 = 0.45;
-const STD: f32 = 0.225;
+/// ImageNet-style normalisation, as monodepth's encoders expect: [`normalise`] maps x ∈ [0, 1] to
+/// (x − IMAGE_MEAN)/IMAGE_STD, [`crate::losses::unit_range`] back.
+pub const IMAGE_MEAN: f64 = 0.45;
+pub const IMAGE_STD: f64 = 0.225;
 
 /// One image at the network's size, in host memory.
 #[derive(Clone, Debug)]
@@ -26,7 +27,7 @@ pub struct Item {
     /// `[3][h][w]`, normalised.
     pub image: Vec<f32>,
     /// The camera input at 1/2^k of the size, k = 0..=4, each `[6][h/2^k][w/2^k]`.
-    pub ct: [Vec<f32>; 5],
+    pub ct: CameraChannels,
     /// Metres, 0 where not valid.
     pub distance: Vec<f32>,
     pub valid: Vec<bool>,
@@ -35,7 +36,7 @@ pub struct Item {
     /// WoodScape class ids, when loaded.
     pub semantics: Option<Vec<u8>>,
     /// 1 where a pixel may count in the photometric loss: not the own car's body (the paper's
-    /// ego mask). None where the dataset does not say where the body is.
+    /// ego mask, [`crate::ego_mask`]). None where the dataset does not say where the body is.
     pub ego_mask: Option<Vec<bool>>,
     /// Frames t − 1 and t + 1 of the same camera, when loaded.
     pub previous: Option<Source>,
@@ -88,26 +89,26 @@ pub fn normalise(rgb: &[u8], width: u32, height: u32) -> Vec<f32> {
     let mut out = vec![0.0f32; 3 * n];
     for i in 0..n {
         for c in 0..3 {
-            out[c * n + i] = (rgb[3 * i + c] as f32 / 255.0 - MEAN) / STD;
+            out[c * n + i] = (rgb[3 * i + c] as f32 / 255.0 - IMAGE_MEAN as f32) / IMAGE_STD as f32;
         }
     }
     out
 }
 
+/// One channel value of a [`normalise`]d image back in [0, 1] (unclamped).
+pub fn unnormalise(x: f32) -> f32 {
+    x * IMAGE_STD as f32 + IMAGE_MEAN as f32
+}
+
 impl Item {
     pub fn from_sample(sample: Sample, input: CameraInput) -> Result<Item, TrainError> {
+        let ego_mask = crate::ego_mask::of_sample(&sample);
         let camera = sample.calibration.camera;
         let (w, h) = camera.size();
         let (distance, valid) = match sample.distance {
             Some(d) => (d.distance, d.valid),
             None => (vec![0.0; (w * h) as usize], vec![false; (w * h) as usize]),
         };
-        let body = sample.ego.as_ref().and_then(|e| e.body_instance);
-        let ego_mask = sample
-            .instances
-            .as_ref()
-            .zip(body)
-            .map(|(map, id)| map.data.iter().map(|&i| i != id).collect());
         let speed = sample.ego.as_ref().map_or(0.0, |e| e.speed_kmh);
         let motion = |next: bool| {
             sample
@@ -163,9 +164,7 @@ pub fn load_items_with(
     entries
         .par_iter()
         .map(|e| {
-            let sample = dataset
-                .load(e, &options)
-                .map_err(|err| TrainError::Data(err.to_string()))?;
+            let sample = dataset.load(e, &options)?;
             Item::from_sample(sample, what.camera_input)
         })
         .collect()
@@ -187,7 +186,7 @@ pub fn batch(items: &[&Item], device: &Device) -> Batch {
         let data: Vec<f32> = items.iter().flat_map(|it| f(it)).collect();
         Tensor::<4>::from_data(TensorData::new(data, [b, c, hh, ww]), device)
     };
-    let ct = std::array::from_fn(|k| stack(&|it| it.ct[k].clone(), CT_CHANNELS, h >> k, w >> k));
+    let ct = camera_tensors(&items.iter().map(|it| &it.ct).collect::<Vec<_>>(), w, h, device);
     Batch {
         image: stack(&|it| it.image.clone(), 3, h, w),
         ct,
@@ -237,18 +236,4 @@ pub fn source_batch(items: &[&Item], next: bool, device: &Device) -> Option<Sour
         ground_truth: poses.map(|p| crate::view_synthesis::pose_tensors(&p, device)),
         travelled: Tensor::from_data(TensorData::new(travelled, [b]), device),
     })
-}
-
-/// The ego mask of a batch, `[b, 1, h, w]` (1 = may count; all ones where unknown).
-pub fn ego_mask(items: &[&Item], device: &Device) -> Tensor<4> {
-    let (w, h) = items[0].size();
-    let (w, h) = (w as usize, h as usize);
-    let data: Vec<f32> = items
-        .iter()
-        .flat_map(|it| match &it.ego_mask {
-            Some(m) => m.iter().map(|&v| v as u8 as f32).collect::<Vec<_>>(),
-            None => vec![1.0; w * h],
-        })
-        .collect();
-    Tensor::from_data(TensorData::new(data, [items.len(), 1, h, w]), device)
 }

@@ -10,8 +10,8 @@ use burn::tensor::activation::relu;
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 
+use crate::camera_input::{CT_CHANNELS, CameraTensors};
 use crate::encoder::{Features, widths};
-use crate::model::{CT_CHANNELS, CameraTensors};
 use crate::pac::PacConv2d;
 
 fn conv3(input: usize, output: usize, device: &Device) -> Conv2d {

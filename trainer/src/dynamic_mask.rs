@@ -7,10 +7,17 @@
 
 use burn::prelude::*;
 use svdist_datasets::reader::LabelMap;
+use svdist_scenes::SemanticClass;
 
-/// S_DC by default: WoodScape's classes that may move (DESIGN's ids): person 4, rider 5,
-/// vehicles 6, bicycle 7, motorcycle 8.
-pub const S_DC: [u8; 5] = [4, 5, 6, 7, 8];
+/// S_DC by default: WoodScape's classes that may move ([`SemanticClass::is_dynamic`]): person 4,
+/// rider 5, vehicles 6, bicycle 7, motorcycle 8.
+pub const S_DC: [u8; 5] = [
+    SemanticClass::Person as u8,
+    SemanticClass::Rider as u8,
+    SemanticClass::Vehicles as u8,
+    SemanticClass::Bicycle as u8,
+    SemanticClass::Motorcycle as u8,
+];
 
 /// 1 where the class id of `labels` (`[n, 1, h, w]`, ids as floats) is in `classes`, else 0.
 pub fn in_classes(labels: Tensor<4>, classes: &[u8]) -> Tensor<4> {
@@ -39,6 +46,16 @@ pub fn labels_tensor(labels: &LabelMap<u8>, device: &Device) -> Tensor<4> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn s_dc_is_the_dynamic_classes() {
+        let dynamic: Vec<u8> = SemanticClass::ALL
+            .into_iter()
+            .filter(|c| c.is_dynamic())
+            .map(SemanticClass::id)
+            .collect();
+        assert_eq!(dynamic, S_DC);
+    }
 
     #[test]
     fn mu_t_is_zero_where_either_map_shows_a_dynamic_class() {

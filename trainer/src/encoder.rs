@@ -8,7 +8,7 @@ use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
-use crate::model::{CT_CHANNELS, CameraTensors};
+use crate::camera_input::{CT_CHANNELS, CameraTensors};
 use crate::san::SanEncoder;
 
 /// Features at 1/2, 1/4, 1/8, 1/16 and 1/32 of the input, widths [c, c, 2c, 4c, 8c].

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use svdist_datasets::{Dataset, Filter, Split};
 
 use crate::data::{Item, ItemOptions, batch, load_items_with};
+use crate::ego_mask::scene_pixels;
 use crate::error::TrainError;
 use crate::metrics::{DistanceMetrics, FISHEYE_CAP, IouAccumulator, MetricAccumulator, PINHOLE_CAP};
 use crate::model::DistanceNet;
@@ -44,17 +45,6 @@ pub struct EvalReport {
     /// Semantic mIoU, for a network with the semantic decoder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub miou: Option<f64>,
-}
-
-/// The pixels the metrics count: valid ground truth that is not the own car's body. The body is
-/// not part of the scene (WoodScape's evaluations mask it too), a self-supervised network cannot
-/// learn it (the ego mask keeps it out of the photometric loss), and at well under a metre it
-/// would dominate Abs Rel.
-pub fn scene_pixels(item: &Item) -> Vec<bool> {
-    match &item.ego_mask {
-        Some(keep) => item.valid.iter().zip(keep).map(|(v, k)| *v && *k).collect(),
-        None => item.valid.clone(),
-    }
 }
 
 /// Predicted distance for items, in batches, on `device`.
@@ -110,7 +100,7 @@ pub fn evaluate_filter(
     device: &Device,
 ) -> Result<EvalReport, TrainError> {
     let (config, model) = load_model(run, device)?;
-    let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
+    let dataset = Dataset::open(data)?;
     let entries = dataset.select(filter);
     if entries.is_empty() {
         return Err(TrainError::Data(format!("{}: no images in {label}", data.display())));

@@ -6,8 +6,8 @@ use burn::prelude::*;
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use svdist_camera::{Calibration, CameraName};
+use svdist_datasets::codec::decode_png;
 use svdist_datasets::resize::resize_u8;
-use svdist_datasets::writer::decode_png;
 
 use crate::camera_input::camera_channels;
 use crate::data::{Item, batch, normalise};
@@ -24,11 +24,9 @@ pub struct Prediction {
 pub fn predict(run: &Path, image: &Path, calibration: &Path, device: &Device) -> Result<Prediction, TrainError> {
     let (config, model) = load_model(run, device)?;
     let bytes = std::fs::read(image).map_err(|e| TrainError::io(image, e))?;
-    let rgb = decode_png(&bytes, image)
-        .map_err(|e| TrainError::Data(e.to_string()))?
-        .to_rgb8();
+    let rgb = decode_png(&bytes, image)?.to_rgb8();
     let (w, h) = rgb.dimensions();
-    let cal = Calibration::load(calibration).map_err(|e| TrainError::Data(e.to_string()))?;
+    let cal = Calibration::load(calibration)?;
     if cal.camera.size() != (w, h) {
         let (cw, ch) = cal.camera.size();
         return Err(TrainError::Data(format!(
@@ -38,10 +36,7 @@ pub fn predict(run: &Path, image: &Path, calibration: &Path, device: &Device) ->
         )));
     }
     let (nw, nh) = (config.width, config.height);
-    let camera = cal
-        .camera
-        .resized(nw, nh)
-        .map_err(|e| TrainError::Data(e.to_string()))?;
+    let camera = cal.camera.resized(nw, nh)?;
     let small = resize_u8(rgb.as_raw(), w, h, 3, nw, nh);
     let n = (nw * nh) as usize;
     let item = Item {

@@ -6,7 +6,9 @@ pub mod camera_input;
 pub mod checkpoint;
 pub mod data;
 pub mod decoder;
+pub mod device;
 pub mod dynamic_mask;
+pub mod ego_mask;
 pub mod encoder;
 pub mod error;
 pub mod eval;
@@ -22,4 +24,5 @@ pub mod self_supervised;
 pub mod training;
 pub mod view_synthesis;
 
+pub use device::DeviceKind;
 pub use error::TrainError;

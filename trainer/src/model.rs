@@ -9,12 +9,14 @@ use burn::prelude::*;
 use burn::tensor::activation::sigmoid;
 use burn::tensor::ops::InterpolateMode;
 use serde::{Deserialize, Serialize};
+use svdist_scenes::SemanticClass;
 
 use crate::decoder::{Decoder, upsample};
 use crate::encoder::{Encoder, ResnetEncoder};
 use crate::san::SanConfig;
 
-pub use crate::camera_input::{CAMERA_CHANNELS as CT_CHANNELS, CameraInput, CameraTensors};
+/// The camera input, re-exported: the network's [`DistanceNet::forward`] takes it.
+pub use crate::camera_input::{CT_CHANNELS, CameraInput, CameraTensors};
 /// The network's input must be divisible by this (five stride-2 stages).
 pub const SIZE_MULTIPLE: u32 = 32;
 /// D = m·σ + n, bounded to [MIN_DISTANCE, MAX_DISTANCE] metres (the paper's implementation details).
@@ -24,8 +26,8 @@ pub const MAX_DISTANCE: f32 = 100.0;
 pub const MAX_BASE_CHANNELS: usize = 1024;
 pub const MAX_BLOCKS: usize = 64;
 pub const MAX_SAN_KERNEL: usize = 31;
-/// WoodScape's semantic classes (DESIGN.md: 0 void … 9 traffic_sign).
-pub const CLASSES: usize = 10;
+/// WoodScape's semantic classes ([`SemanticClass`]; docs/DESIGN.md: 0 void … 9 traffic_sign).
+pub const CLASSES: usize = SemanticClass::ALL.len();
 /// A fixed offset on the output logit, so that an untrained network starts near 5 m (σ ≈ 0.047)
 /// rather than at the range's middle, 50 m, which no surround-view scene is.
 pub const LOGIT_OFFSET: f64 = -3.0;

@@ -7,8 +7,8 @@
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::prelude::*;
 
+use crate::camera_input::CameraTensors;
 use crate::encoder::{ResnetEncoder, widths};
-use crate::model::CameraTensors;
 
 /// monodepth2's output scale: the raw outputs are small, so that an untrained network predicts
 /// almost no motion rather than a random large one.

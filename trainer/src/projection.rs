@@ -36,18 +36,7 @@ impl LensTensor {
         let model = camera.model();
         let h = 1e-7;
         let rho_slope = model.rho(h) / h;
-        let (w, hh) = camera.size();
-        let affine = camera.affine();
-        let corner = [
-            (-0.5, -0.5),
-            (w as f64 - 0.5, -0.5),
-            (-0.5, hh as f64 - 0.5),
-            (w as f64 - 0.5, hh as f64 - 0.5),
-        ]
-        .iter()
-        .map(|&(u, v)| affine.from_pixel([u, v].into()).length())
-        .fold(0.0, f64::max);
-        let bound = CLAMPED_RADIUS_FACTOR * corner;
+        let bound = CLAMPED_RADIUS_FACTOR * model.corner_radius();
         let fits = |t: f64| {
             let r = model.rho(t);
             r.is_finite() && r <= bound

@@ -15,7 +15,7 @@ use burn::tensor::activation::relu;
 use burn::tensor::module::{max_pool2d, unfold4d};
 use burn::tensor::ops::{MaxPoolOptions, PadMode, UnfoldOptions};
 
-use crate::model::{CT_CHANNELS, CameraTensors};
+use crate::camera_input::{CT_CHANNELS, CameraTensors};
 
 #[derive(Config, Debug, PartialEq)]
 pub struct SanConfig {

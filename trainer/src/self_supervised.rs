@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::data::{Batch, Item, SourceBatch, ego_mask, source_batch};
+use crate::data::{Batch, Item, SourceBatch, source_batch};
 use crate::dynamic_mask::mu_t;
 use crate::error::TrainError;
 use crate::losses::cross_entropy::cross_entropy;
@@ -84,7 +84,7 @@ impl Default for SelfSupervisedConfig {
             smoothness: 1e-3,
             distance_consistency: 0.0,
             dynamic_mask_fraction: 0.5,
-            dynamic_classes: vec![4, 5, 6, 7, 8],
+            dynamic_classes: crate::dynamic_mask::S_DC.to_vec(),
             pose_base_channels: 16,
             supervised_weight: 1.0,
         }
@@ -288,7 +288,7 @@ fn photometric_terms(
     let (ray, ray_valid): (Vec<_>, Vec<_>) = items.iter().map(|it| rays(&it.lens_model, device)).unzip();
     let (ray, ray_valid) = (Tensor::cat(ray, 0), Tensor::cat(ray_valid, 0));
     let target = unit_range(batch.image.clone());
-    let ego = ego_mask(items, device);
+    let ego = crate::ego_mask::tensor(items, device);
     let sources: Vec<SourceBatch> = [false, true]
         .into_iter()
         .filter_map(|next| source_batch(items, next, device))

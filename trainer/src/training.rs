@@ -475,7 +475,7 @@ pub fn train(
 
 /// The train split of a dataset, read at the network's size with what the mode needs.
 pub fn disk_source(data: &Path, config: &TrainConfig) -> Result<DiskSource, TrainError> {
-    let dataset = Dataset::open(data).map_err(|e| TrainError::Data(e.to_string()))?;
+    let dataset = Dataset::open(data)?;
     let entries = dataset.select(&Filter::split(Split::Train));
     if entries.is_empty() {
         return Err(TrainError::Data(format!(
@@ -498,8 +498,7 @@ pub fn disk_source(data: &Path, config: &TrainConfig) -> Result<DiskSource, Trai
         // The instance map is only needed to find the own car's body (the ego mask).
         instances: svdist,
     };
-    let mut source =
-        DiskSource::load(&dataset, &entries, &options, config.seed).map_err(|e| TrainError::Data(e.to_string()))?;
+    let mut source = DiskSource::load(&dataset, &entries, &options, config.seed)?;
     if config.mode != Mode::Supervised {
         // View synthesis needs a neighbouring frame; WoodScape's release has a previous image for
         // some images only.
@@ -646,7 +645,7 @@ pub fn train_from(
             for step in start..steps {
                 let items = source
                     .batch(step, batch_size)
-                    .map_err(|e| TrainError::Data(e.to_string()))
+                    .map_err(TrainError::from)
                     .and_then(|samples| {
                         samples
                             .into_par_iter()

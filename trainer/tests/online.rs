@@ -36,9 +36,7 @@ fn open(c: &TrainConfig) -> Result<Box<dyn SampleSource>, TrainError> {
     let mut online = OnlineConfig::new(GenerateConfig::preset(Preset::Tiny), c.width, c.height, c.seed);
     online.pool = 2;
     online.renew_every = 3;
-    Ok(Box::new(
-        OnlineSource::new(online).map_err(|e| TrainError::Data(e.to_string()))?,
-    ))
+    Ok(Box::new(OnlineSource::new(online)?))
 }
 
 fn run(dir: &Path, config: &TrainConfig, resume: bool) {

@@ -36,77 +36,12 @@ fn point_tensor(p: &[[f64; 3]], device: &Device) -> Tensor<4> {
     Tensor::from_data(TensorData::new(data, [1, 3, 1, n]), device)
 }
 
-/// One lens of each model, with the parameters of the camera crate's tests (WoodScape's own
-/// front lens for the polynomial).
+/// One lens of each model ([`svdist_camera::fixtures::every_model`]).
 fn seven_lenses() -> Vec<Camera> {
-    let (w, h) = (1280, 960);
-    let models: Vec<Intrinsics> = vec![
-        RadialPoly::WOODSCAPE_FRONT.into(),
-        Ucm {
-            fx: 420.5,
-            fy: 421.0,
-            cx: 640.25,
-            cy: 480.0,
-            xi: 0.8,
-            width: w,
-            height: h,
-        }
-        .into(),
-        Eucm {
-            fx: 360.0,
-            fy: 362.0,
-            cx: 640.0,
-            cy: 480.0,
-            alpha: 0.62,
-            beta: 1.1,
-            width: w,
-            height: h,
-        }
-        .into(),
-        DoubleSphere {
-            fx: 310.0,
-            fy: 311.0,
-            cx: 640.0,
-            cy: 480.0,
-            xi: -0.2,
-            alpha: 0.58,
-            width: w,
-            height: h,
-        }
-        .into(),
-        KannalaBrandt {
-            fx: 330.0,
-            fy: 331.0,
-            cx: 640.0,
-            cy: 480.0,
-            k1: 0.02,
-            k2: -0.004,
-            k3: 0.0006,
-            k4: -0.00005,
-            width: w,
-            height: h,
-        }
-        .into(),
-        Pinhole {
-            fx: 600.0,
-            fy: 598.0,
-            cx: 639.5,
-            cy: 479.5,
-            width: w,
-            height: h,
-        }
-        .into(),
-        Stereographic {
-            fx: 250.0,
-            fy: 251.0,
-            cx: 639.5,
-            cy: 479.5,
-            width: w,
-            height: h,
-        }
-        .into(),
-    ];
-    models.into_iter().map(|m| Camera::new(m).unwrap()).collect()
+    svdist_camera::fixtures::every_model(1280, 960)
+        .into_iter()
+        .map(|(_, camera)| camera)
+        .collect()
 }
 
 /// Points of every kind: random directions over the whole sphere, many within ±0.02 rad of θ_max,

@@ -13,8 +13,8 @@ use clap::Parser;
 use rayon::prelude::*;
 use serde_json::json;
 use svdist_camera::{CameraName, write_atomic};
+use svdist_datasets::codec::{self, VehicleData};
 use svdist_datasets::layout::FileKind;
-use svdist_datasets::writer::{self, VehicleData};
 use svdist_datasets::{Dataset, Filter, GenerateConfig, GenerateOptions, Layout, LoadOptions, Overrides, Preset};
 
 #[derive(Parser)]
@@ -88,20 +88,20 @@ fn encode_alone(data: &Path, out: &Path) -> Result<(f64, usize)> {
         let path = |kind| layout.path(kind, frame, cam);
         let class = &s.semantics.as_ref().context("labels")?.data;
         let d = s.distance.as_ref().context("distance")?;
-        write_atomic(&path(FileKind::Rgb), &writer::encode_rgb_png(w, h, &s.image.data))?;
+        write_atomic(&path(FileKind::Rgb), &codec::encode_rgb_png(w, h, &s.image.data))?;
         let previous = s.previous.as_ref().unwrap_or(&s.image);
-        write_atomic(&path(FileKind::Previous), &writer::encode_rgb_png(w, h, &previous.data))?;
-        write_atomic(&path(FileKind::GtLabels), &writer::encode_gray8_png(w, h, class))?;
+        write_atomic(&path(FileKind::Previous), &codec::encode_rgb_png(w, h, &previous.data))?;
+        write_atomic(&path(FileKind::GtLabels), &codec::encode_gray8_png(w, h, class))?;
         write_atomic(
             &path(FileKind::RgbLabels),
-            &writer::encode_rgb_png(w, h, &writer::rgb_labels(class)),
+            &codec::encode_rgb_png(w, h, &codec::rgb_labels(class)),
         )?;
         write_atomic(
             &path(FileKind::Distance),
-            &writer::encode_distance_exr(w, h, &d.distance, &d.valid),
+            &codec::encode_distance_exr(w, h, &d.distance, &d.valid),
         )?;
         let instances = &s.instances.as_ref().context("instances")?.data;
-        write_atomic(&path(FileKind::Instance), &writer::encode_gray16_png(w, h, instances))?;
+        write_atomic(&path(FileKind::Instance), &codec::encode_gray16_png(w, h, instances))?;
         // Motion is not in the decoded samples: no instance moves (the encoding costs the same).
         svdist_datasets::annotations::write_annotations(
             &layout,
@@ -113,8 +113,8 @@ fn encode_alone(data: &Path, out: &Path) -> Result<(f64, usize)> {
             vehicle.ego_body_instance,
         )?;
         write_atomic(&path(FileKind::Calibration), s.calibration.to_json().as_bytes())?;
-        write_atomic(&path(FileKind::VehicleData), &writer::to_json_pretty(&vehicle))?;
-        write_atomic(&path(FileKind::VehicleDataPrevious), &writer::to_json_pretty(&vehicle))?;
+        write_atomic(&path(FileKind::VehicleData), &codec::to_json_pretty(&vehicle))?;
+        write_atomic(&path(FileKind::VehicleDataPrevious), &codec::to_json_pretty(&vehicle))?;
         Ok(())
     })?;
     Ok((started.elapsed().as_secs_f64(), samples.len() / 4))

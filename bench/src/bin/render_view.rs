@@ -18,7 +18,7 @@ use clap::Parser;
 use glam::DVec2;
 use serde_json::{Value, json};
 use svdist_camera::{Camera, CameraName, Intrinsics, Mounts, RadialPoly, Spread, sample_lens_sets};
-use svdist_datasets::writer::{encode_distance_exr, encode_gray16_png, encode_rgb_png};
+use svdist_datasets::codec::{encode_distance_exr, encode_gray16_png, encode_rgb_png};
 use svdist_renderer::{Frame, RenderSettings, Renderer, Timings, View};
 use svdist_scenes::{SceneConfig, export_glb, generate};
 

@@ -15,31 +15,12 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use burn::tensor::Distribution;
 use burn::tensor::ops::{GridSampleOptions, GridSamplePaddingMode, InterpolateMode};
-use clap::{Parser, ValueEnum};
+use clap::Parser;
 use serde_json::json;
+use svdist_trainer::DeviceKind;
+use svdist_trainer::camera_input::{CT_CHANNELS, CameraTensors};
 use svdist_trainer::losses::supervised::log_l1;
-use svdist_trainer::model::{CT_CHANNELS, CameraTensors, DistanceNet, ModelConfig};
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum DeviceKind {
-    Cpu,
-    #[cfg(feature = "wgpu")]
-    Wgpu,
-    #[cfg(feature = "cuda")]
-    Cuda,
-}
-
-impl DeviceKind {
-    fn device(self) -> Device {
-        match self {
-            DeviceKind::Cpu => Device::flex(),
-            #[cfg(feature = "wgpu")]
-            DeviceKind::Wgpu => Device::wgpu(Default::default()),
-            #[cfg(feature = "cuda")]
-            DeviceKind::Cuda => Device::cuda(0),
-        }
-    }
-}
+use svdist_trainer::model::{DistanceNet, ModelConfig};
 
 #[derive(Parser)]
 struct Args {

@@ -1,7 +1,7 @@
 //! Double sphere (Usenko, Demmel, Cremers 2018):
 //! ρ(θ) = sin θ / (α·√(sin²θ + (ξ + cos θ)²) + (1 − α)·(ξ + cos θ)).
 
-use crate::model::{CameraModel, affine_model, check_focal};
+use crate::model::{CameraModel, affine_model, check_focal, parameters};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DoubleSphere {
@@ -18,9 +18,7 @@ pub struct DoubleSphere {
 impl CameraModel for DoubleSphere {
     affine_model!();
 
-    fn model_name(&self) -> &'static str {
-        "double_sphere"
-    }
+    parameters!("double_sphere": fx, fy, cx, cy, xi, alpha);
 
     fn rho(&self, t: f64) -> f64 {
         let (s, c) = t.sin_cos();
@@ -63,16 +61,5 @@ impl CameraModel for DoubleSphere {
             return Err(("xi", format!("must lie in [−1, 1], got {}", self.xi)));
         }
         Ok(())
-    }
-
-    fn parameters(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-            ("xi", self.xi),
-            ("alpha", self.alpha),
-        ]
     }
 }

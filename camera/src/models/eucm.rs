@@ -2,7 +2,7 @@
 //! ρ(θ) = sin θ / (cos θ + α·(√(β·sin²θ + cos²θ) − cos θ));
 //! u = fx·x/(α·d + (1 − α)·z) + cx with d = √(β·(x² + y²) + z²).
 
-use crate::model::{CameraModel, affine_model, check_focal};
+use crate::model::{CameraModel, affine_model, check_focal, parameters};
 use crate::radial::{THETA_CAP, first_stationary_point};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -27,9 +27,7 @@ impl Eucm {
 impl CameraModel for Eucm {
     affine_model!();
 
-    fn model_name(&self) -> &'static str {
-        "eucm"
-    }
+    parameters!("eucm": fx, fy, cx, cy, alpha, beta);
 
     fn rho(&self, t: f64) -> f64 {
         t.sin() / self.denominator(t)
@@ -78,16 +76,5 @@ impl CameraModel for Eucm {
             return Err(("beta", format!("must be positive, got {}", self.beta)));
         }
         Ok(())
-    }
-
-    fn parameters(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-            ("alpha", self.alpha),
-            ("beta", self.beta),
-        ]
     }
 }

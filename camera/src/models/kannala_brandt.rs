@@ -1,7 +1,7 @@
 //! Kannala–Brandt, as OpenCV's fisheye module and CARLA use it:
 //! θ_d = θ·(1 + k1·θ² + k2·θ⁴ + k3·θ⁶ + k4·θ⁸), u = fx·θ_d·x/χ + cx, v = fy·θ_d·y/χ + cy.
 
-use crate::model::{CameraModel, affine_model, check_focal};
+use crate::model::{CameraModel, affine_model, check_focal, parameters};
 use crate::radial::{THETA_CAP, first_stationary_point, invert_increasing};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,9 +28,7 @@ impl KannalaBrandt {
 impl CameraModel for KannalaBrandt {
     affine_model!();
 
-    fn model_name(&self) -> &'static str {
-        "kannala_brandt"
-    }
+    parameters!("kannala_brandt": fx, fy, cx, cy, k1, k2, k3, k4);
 
     fn rho(&self, t: f64) -> f64 {
         let t2 = t * t;
@@ -47,18 +45,5 @@ impl CameraModel for KannalaBrandt {
 
     fn check(&self) -> Result<(), (&'static str, String)> {
         check_focal(self.fx, self.fy)
-    }
-
-    fn parameters(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-            ("k1", self.k1),
-            ("k2", self.k2),
-            ("k3", self.k3),
-            ("k4", self.k4),
-        ]
     }
 }

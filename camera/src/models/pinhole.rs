@@ -1,6 +1,6 @@
 //! Rectilinear (pinhole): ρ(θ) = tan θ.
 
-use crate::model::{CameraModel, affine_model, check_focal};
+use crate::model::{CameraModel, affine_model, check_focal, parameters};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pinhole {
@@ -15,9 +15,7 @@ pub struct Pinhole {
 impl CameraModel for Pinhole {
     affine_model!();
 
-    fn model_name(&self) -> &'static str {
-        "pinhole"
-    }
+    parameters!("pinhole": fx, fy, cx, cy);
 
     fn rho(&self, t: f64) -> f64 {
         t.tan()
@@ -34,9 +32,5 @@ impl CameraModel for Pinhole {
 
     fn check(&self) -> Result<(), (&'static str, String)> {
         check_focal(self.fx, self.fy)
-    }
-
-    fn parameters(&self) -> Vec<(&'static str, f64)> {
-        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
     }
 }

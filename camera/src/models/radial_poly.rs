@@ -1,7 +1,7 @@
 //! WoodScape's radial polynomial: ρ(θ) = k1·θ + k2·θ² + k3·θ³ + k4·θ⁴, ρ in pixels;
 //! u = ρ·x/χ + cx_offset + W/2 − 0.5, v = ρ·y/χ·aspect_ratio + cy_offset + H/2 − 0.5.
 
-use crate::model::{Affine, CameraModel, scale_factors};
+use crate::model::{Affine, CameraModel, parameters, scale_factors};
 use crate::radial::{THETA_CAP, first_stationary_point, invert_increasing};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,9 +37,7 @@ impl RadialPoly {
 }
 
 impl CameraModel for RadialPoly {
-    fn model_name(&self) -> &'static str {
-        "radial_poly"
-    }
+    parameters!("radial_poly": k1, k2, k3, k4, cx_offset, cy_offset, aspect_ratio);
 
     fn size(&self) -> (u32, u32) {
         (self.width, self.height)
@@ -77,18 +75,6 @@ impl CameraModel for RadialPoly {
             return Err(("aspect_ratio", format!("must be positive, got {}", self.aspect_ratio)));
         }
         Ok(())
-    }
-
-    fn parameters(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("k1", self.k1),
-            ("k2", self.k2),
-            ("k3", self.k3),
-            ("k4", self.k4),
-            ("cx_offset", self.cx_offset),
-            ("cy_offset", self.cy_offset),
-            ("aspect_ratio", self.aspect_ratio),
-        ]
     }
 
     // ρ is in pixels, so a horizontal scale sx scales every k; the vertical scale goes into the

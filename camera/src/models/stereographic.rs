@@ -1,6 +1,6 @@
 //! Stereographic: ρ(θ) = 2·tan(θ/2).
 
-use crate::model::{CameraModel, affine_model, check_focal};
+use crate::model::{CameraModel, affine_model, check_focal, parameters};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stereographic {
@@ -15,9 +15,7 @@ pub struct Stereographic {
 impl CameraModel for Stereographic {
     affine_model!();
 
-    fn model_name(&self) -> &'static str {
-        "stereographic"
-    }
+    parameters!("stereographic": fx, fy, cx, cy);
 
     fn rho(&self, t: f64) -> f64 {
         2.0 * (0.5 * t).tan()
@@ -34,9 +32,5 @@ impl CameraModel for Stereographic {
 
     fn check(&self) -> Result<(), (&'static str, String)> {
         check_focal(self.fx, self.fy)
-    }
-
-    fn parameters(&self) -> Vec<(&'static str, f64)> {
-        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
     }
 }

@@ -1,7 +1,7 @@
 //! Unified Camera Model (Mei's ξ form): ρ(θ) = sin θ / (cos θ + ξ);
 //! u = fx·x/(z + ξ·‖p‖) + cx, v = fy·y/(z + ξ·‖p‖) + cy.
 
-use crate::model::{CameraModel, affine_model, check_focal};
+use crate::model::{CameraModel, affine_model, check_focal, parameters};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ucm {
@@ -17,9 +17,7 @@ pub struct Ucm {
 impl CameraModel for Ucm {
     affine_model!();
 
-    fn model_name(&self) -> &'static str {
-        "ucm"
-    }
+    parameters!("ucm": fx, fy, cx, cy, xi);
 
     fn rho(&self, t: f64) -> f64 {
         t.sin() / (t.cos() + self.xi)
@@ -49,15 +47,5 @@ impl CameraModel for Ucm {
             return Err(("xi", format!("must be ≥ 0, got {}", self.xi)));
         }
         Ok(())
-    }
-
-    fn parameters(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-            ("xi", self.xi),
-        ]
     }
 }

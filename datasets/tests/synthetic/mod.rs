@@ -12,8 +12,8 @@ use std::sync::OnceLock;
 use std::time::{Duration, SystemTime};
 
 use svdist_camera::CameraName;
+use svdist_datasets::codec::{self, VehicleData};
 use svdist_datasets::expected::SequenceEgo;
-use svdist_datasets::writer::{self, VehicleData};
 use svdist_datasets::{FileKind, GenerateConfig, Layout, Plan, Preset};
 
 /// A fresh folder under the target's tmp dir; folders of earlier runs older than an hour go.
@@ -79,15 +79,15 @@ pub fn image_files(plan: &Plan, egos: &[SequenceEgo], frame: u64, cam: CameraNam
     )
     .unwrap();
     let mut files = vec![
-        (FileKind::Rgb, writer::encode_rgb_png(w, h, &rgb)),
-        (FileKind::Previous, writer::encode_rgb_png(w, h, &previous)),
-        (FileKind::GtLabels, writer::encode_gray8_png(w, h, &class)),
+        (FileKind::Rgb, codec::encode_rgb_png(w, h, &rgb)),
+        (FileKind::Previous, codec::encode_rgb_png(w, h, &previous)),
+        (FileKind::GtLabels, codec::encode_gray8_png(w, h, &class)),
         (
             FileKind::RgbLabels,
-            writer::encode_rgb_png(w, h, &writer::rgb_labels(&class)),
+            codec::encode_rgb_png(w, h, &codec::rgb_labels(&class)),
         ),
-        (FileKind::Distance, writer::encode_distance_exr(w, h, &distance, &valid)),
-        (FileKind::Instance, writer::encode_gray16_png(w, h, &instance)),
+        (FileKind::Distance, codec::encode_distance_exr(w, h, &distance, &valid)),
+        (FileKind::Instance, codec::encode_gray16_png(w, h, &instance)),
         (FileKind::Calibration, plan.calibration(seq, cam).to_json().into_bytes()),
         (FileKind::VehicleData, ego.vehicle_file(seq.index, frame, t)),
         (

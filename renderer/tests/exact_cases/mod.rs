@@ -26,95 +26,10 @@ fn renderer(backends: Backends, samples: u32) -> Renderer {
     .expect("an adapter that passes the start-up self-check (lavapipe on CPU machines)")
 }
 
-/// Every model, at a small size so that the CPU reference stays quick.
+/// Every model ([`svdist_camera::fixtures::every_model`]), at a small size so that the CPU
+/// reference stays quick.
 fn lenses(width: u32, height: u32) -> Vec<(&'static str, Camera)> {
-    let (cx, cy) = (width as f64 / 2.0 - 0.3, height as f64 / 2.0 + 0.2);
-    let f = width as f64 / 1280.0;
-    let list: Vec<(&str, Intrinsics)> = vec![
-        ("radial_poly", RadialPoly::WOODSCAPE_FRONT.resized(width, height).into()),
-        (
-            "ucm",
-            Ucm {
-                fx: 420.0 * f,
-                fy: 422.0 * f,
-                cx,
-                cy,
-                xi: 0.8,
-                width,
-                height,
-            }
-            .into(),
-        ),
-        (
-            "eucm",
-            Eucm {
-                fx: 360.0 * f,
-                fy: 362.0 * f,
-                cx,
-                cy,
-                alpha: 0.62,
-                beta: 1.1,
-                width,
-                height,
-            }
-            .into(),
-        ),
-        (
-            "double_sphere",
-            DoubleSphere {
-                fx: 310.0 * f,
-                fy: 311.0 * f,
-                cx,
-                cy,
-                xi: -0.2,
-                alpha: 0.58,
-                width,
-                height,
-            }
-            .into(),
-        ),
-        (
-            "kannala_brandt",
-            KannalaBrandt {
-                fx: 330.0 * f,
-                fy: 331.0 * f,
-                cx,
-                cy,
-                k1: 0.02,
-                k2: -0.004,
-                k3: 0.0006,
-                k4: -0.00005,
-                width,
-                height,
-            }
-            .into(),
-        ),
-        (
-            "pinhole",
-            Pinhole {
-                fx: 600.0 * f,
-                fy: 598.0 * f,
-                cx,
-                cy,
-                width,
-                height,
-            }
-            .into(),
-        ),
-        (
-            "stereographic",
-            Stereographic {
-                fx: 150.0 * f,
-                fy: 151.0 * f,
-                cx,
-                cy,
-                width,
-                height,
-            }
-            .into(),
-        ),
-    ];
-    list.into_iter().map(|(n, i)| (n, Camera::new(i).unwrap())).collect()
+    svdist_camera::fixtures::every_model(width, height)
 }
 
 fn solid(rgba: [u8; 4]) -> Texture {

@@ -20,6 +20,8 @@ pub mod uncertainty;
 
 use burn::prelude::*;
 
+use crate::data::{IMAGE_MEAN, IMAGE_STD};
+
 pub use distance_consistency::{distance_consistency, distance_consistency_per_pixel};
 pub use reconstruction::{Reconstruction, ReconstructionConfig, Source, reconstruction_error, reconstruction_loss};
 pub use robust::{RobustLoss, RobustLossConfig, rho};
@@ -28,13 +30,9 @@ pub use ssim::{dssim, ssim};
 pub use supervised::log_l1;
 pub use uncertainty::{UncertaintyWeighting, UncertaintyWeightingConfig, kendall};
 
-/// The normalisation of `data::normalise`, undone: (x/255 − MEAN)/STD.
-const MEAN: f64 = 0.45;
-const STD: f64 = 0.225;
-
-/// A normalised image (as the network sees it) back in [0, 1].
+/// A normalised image (as the network sees it) back in [0, 1]: `data::normalise`, undone.
 pub fn unit_range<const D: usize>(normalised: Tensor<D>) -> Tensor<D> {
-    normalised.mul_scalar(STD).add_scalar(MEAN)
+    normalised.mul_scalar(IMAGE_STD).add_scalar(IMAGE_MEAN)
 }
 
 #[cfg(test)]

@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 
 use glam::DMat4;
 
-use crate::error::{Result, SceneError, catch_panic, quietly};
-use crate::import::{
+use super::common::{
     ImportOptions, ImportedAsset, ImportedPart, decode_texture, fill_missing, finish_part, read_file, y_up_to_z_up,
 };
+use crate::error::{Result, SceneError, catch_panic, quietly};
 use crate::mesh::Mesh;
 
 pub fn import_obj(path: &Path, options: &ImportOptions) -> Result<ImportedAsset> {

@@ -11,11 +11,11 @@ use std::path::{Path, PathBuf};
 use glam::DMat4;
 use serde_json::Value;
 
-use crate::class::SemanticClass;
-use crate::error::{Result, SceneError, catch_panic};
-use crate::import::{
+use super::common::{
     ImportOptions, ImportedAsset, ImportedPart, decode_texture, fill_missing, finish_part, read_file, y_up_to_z_up,
 };
+use crate::class::SemanticClass;
+use crate::error::{Result, SceneError, catch_panic};
 use crate::material::Texture;
 use crate::mesh::Mesh;
 
