@@ -61,12 +61,12 @@ impl Spread {
     }
 }
 
-/// One randomised lens and the mounting pose it belongs to.
+/// One randomised lens and the camera (mounting position) it belongs to.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LensSet {
     pub id: usize,
-    pub pose: CameraName,
-    pub camera: Camera,
+    pub camera: CameraName,
+    pub lens: Camera,
 }
 
 /// A spread so wide that this many draws in a row give no usable lens is a configuration error.
@@ -104,7 +104,7 @@ pub fn sample_lens_sets(
         .map(|id| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(id as u64);
-            let camera = draw_lens(&mut rng, spread, nominal).ok_or_else(|| {
+            let lens = draw_lens(&mut rng, spread, nominal).ok_or_else(|| {
                 CameraError::new(
                     "spread",
                     format!("{MAX_DRAWS} draws gave no lens that is monotonic over its whole image; narrow the spread"),
@@ -112,8 +112,8 @@ pub fn sample_lens_sets(
             })?;
             Ok(LensSet {
                 id,
-                pose: CameraName::ALL[id % 4],
-                camera,
+                camera: CameraName::ALL[id % 4],
+                lens,
             })
         })
         .collect()

@@ -299,8 +299,8 @@ pub fn sample_region_lens_sets(
             rng.set_stream((region.stream_tag() << 32) | id as u64);
             Ok(LensSet {
                 id,
-                pose: CameraName::ALL[id % 4],
-                camera: space.draw(region, nominal, &mut rng)?,
+                camera: CameraName::ALL[id % 4],
+                lens: space.draw(region, nominal, &mut rng)?,
             })
         })
         .collect()

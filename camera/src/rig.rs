@@ -171,18 +171,18 @@ impl Mounts {
 /// One camera of a rig.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RigCamera {
-    pub name: CameraName,
+    pub camera: CameraName,
     /// Camera → vehicle.
     pub extrinsic: Pose,
-    pub camera: Camera,
+    pub lens: Camera,
 }
 
 impl RigCamera {
     pub fn calibration(&self) -> Calibration {
         Calibration {
-            name: self.name.as_str().to_owned(),
+            name: self.camera.as_str().to_owned(),
             extrinsic: Extrinsic::from_pose(&self.extrinsic),
-            camera: self.camera,
+            camera: self.lens,
         }
     }
 }
@@ -199,16 +199,16 @@ impl Rig {
         let cameras = CameraName::ALL
             .into_iter()
             .zip(lenses)
-            .map(|(name, camera)| RigCamera {
-                name,
-                extrinsic: mounts.get(name).pose(),
+            .map(|(camera, lens)| RigCamera {
                 camera,
+                extrinsic: mounts.get(camera).pose(),
+                lens,
             })
             .collect();
         Rig { cameras }
     }
 
     pub fn camera(&self, name: CameraName) -> Option<&RigCamera> {
-        self.cameras.iter().find(|c| c.name == name)
+        self.cameras.iter().find(|c| c.camera == name)
     }
 }

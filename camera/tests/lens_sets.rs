@@ -3,7 +3,7 @@
 use svdist_camera::*;
 
 fn polynomial(set: &LensSet) -> RadialPoly {
-    match set.camera.intrinsics() {
+    match set.lens.intrinsics() {
         Intrinsics::RadialPoly(p) => *p,
         other => panic!("not a polynomial: {other:?}"),
     }
@@ -26,7 +26,7 @@ fn fixed_seed_gives_a_fixed_first_lens() {
     for (got, want) in expected {
         assert!((got - want).abs() < 1e-12, "first lens changed: {first:?}");
     }
-    assert_eq!(sets[0].pose, CameraName::FV);
+    assert_eq!(sets[0].camera, CameraName::FV);
 }
 
 #[test]
@@ -35,10 +35,10 @@ fn sets_are_valid_tied_to_poses_and_deterministic() {
         let sets = sample_lens_sets(12, &spread, 3, &RadialPoly::WOODSCAPE_FRONT).unwrap();
         assert_eq!(sets.len(), 12);
         for name in CameraName::ALL {
-            assert_eq!(sets.iter().filter(|s| s.pose == name).count(), 3, "{name}");
+            assert_eq!(sets.iter().filter(|s| s.camera == name).count(), 3, "{name}");
         }
         for s in &sets {
-            assert!(s.camera.covers_image(), "lens {} is not monotonic over its image", s.id);
+            assert!(s.lens.covers_image(), "lens {} is not monotonic over its image", s.id);
             let p = polynomial(s);
             let n = RadialPoly::WOODSCAPE_FRONT;
             assert!((p.k1 / n.k1 - 1.0).abs() <= spread.focal_scale + 1e-12);
@@ -54,7 +54,7 @@ fn sets_are_valid_tied_to_poses_and_deterministic() {
             sample_lens_sets(5, &spread, 3, &RadialPoly::WOODSCAPE_FRONT).unwrap()[..]
         );
         let other = sample_lens_sets(12, &spread, 4, &RadialPoly::WOODSCAPE_FRONT).unwrap();
-        assert!(sets.iter().zip(&other).all(|(a, b)| a.camera != b.camera));
+        assert!(sets.iter().zip(&other).all(|(a, b)| a.lens != b.lens));
     }
     // The wide spread really is wider: its focal lengths range over more than the woodscape one allows.
     let wide = sample_lens_sets(12, &Spread::WIDE, 3, &RadialPoly::WOODSCAPE_FRONT).unwrap();

@@ -184,8 +184,8 @@ fn sets_are_deterministic_whatever_the_count() {
         let sets = sample_region_lens_sets(8, &space, region, 11, &n).unwrap();
         assert_eq!(sets.len(), 8);
         for (i, s) in sets.iter().enumerate() {
-            assert_eq!((s.id, s.pose), (i, CameraName::ALL[i % 4]));
-            assert_eq!(space.region_of(&n, &polynomial(&s.camera)), Some(region));
+            assert_eq!((s.id, s.camera), (i, CameraName::ALL[i % 4]));
+            assert_eq!(space.region_of(&n, &polynomial(&s.lens)), Some(region));
         }
         assert_eq!(sets, sample_region_lens_sets(8, &space, region, 11, &n).unwrap());
         assert_eq!(
@@ -193,19 +193,19 @@ fn sets_are_deterministic_whatever_the_count() {
             sample_region_lens_sets(3, &space, region, 11, &n).unwrap()[..]
         );
         let other = sample_region_lens_sets(8, &space, region, 12, &n).unwrap();
-        assert!(sets.iter().zip(&other).all(|(a, b)| a.camera != b.camera));
+        assert!(sets.iter().zip(&other).all(|(a, b)| a.lens != b.lens));
     }
     // Regions draw from their own streams: the first train and interpolation lenses share nothing.
     let train = sample_region_lens_sets(1, &space, LensRegion::Train, 11, &n).unwrap();
     let interp = sample_region_lens_sets(1, &space, LensRegion::Interpolation, 11, &n).unwrap();
-    let (a, b) = (polynomial(&train[0].camera), polynomial(&interp[0].camera));
+    let (a, b) = (polynomial(&train[0].lens), polynomial(&interp[0].lens));
     assert_ne!(a.cx_offset, b.cx_offset);
 }
 
 #[test]
 fn a_fixed_seed_gives_a_fixed_first_lens() {
     let sets = sample_region_lens_sets(1, &LensSpace::DEFAULT, LensRegion::Extrapolation, 7, &nominal()).unwrap();
-    let first = polynomial(&sets[0].camera);
+    let first = polynomial(&sets[0].lens);
     // Pinned so that the experiment's lenses never change silently between versions or machines.
     let expected = [
         (first.k1, 241.112_193_204_502_43),
@@ -259,7 +259,7 @@ fn draws_fill_their_regions() {
         let q: Vec<[f64; 4]> = sample_region_lens_sets(400, &space, region, 5, &n)
             .unwrap()
             .iter()
-            .map(|s| space.coordinates(&n, &polynomial(&s.camera)))
+            .map(|s| space.coordinates(&n, &polynomial(&s.lens)))
             .collect();
         let r: Vec<f64> = q.iter().map(|&q| space.radius(q)).collect();
         assert!(r.iter().any(|&r| r < lo), "{region}: no draw below r = {lo}");

@@ -119,9 +119,12 @@ pub struct DistanceImage {
     pub valid: Vec<bool>,
 }
 
-pub fn decode_distance_exr(bytes: &[u8], path: &Path) -> Result<DistanceImage> {
+/// The first layer of an OpenEXR file with all its channels, or an error naming the file.
+pub fn read_exr_layer(
+    bytes: &[u8],
+    path: &Path,
+) -> Result<exr::prelude::Layer<exr::prelude::AnyChannels<exr::prelude::FlatSamples>>> {
     use exr::prelude::*;
-    let bad = |m: String| DatasetError::corrupt(path, m);
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -129,8 +132,14 @@ pub fn decode_distance_exr(bytes: &[u8], path: &Path) -> Result<DistanceImage> {
         .first_valid_layer()
         .all_attributes()
         .from_buffered(Cursor::new(bytes))
-        .map_err(|e| bad(format!("not a readable OpenEXR file: {e}")))?;
-    let layer = image.layer_data;
+        .map_err(|e| DatasetError::corrupt(path, format!("not a readable OpenEXR file: {e}")))?;
+    Ok(image.layer_data)
+}
+
+pub fn decode_distance_exr(bytes: &[u8], path: &Path) -> Result<DistanceImage> {
+    use exr::prelude::*;
+    let bad = |m: String| DatasetError::corrupt(path, m);
+    let layer = read_exr_layer(bytes, path)?;
     let size = layer.size;
     let (width, height) = (size.width() as u32, size.height() as u32);
     let channel = |name: &str| {

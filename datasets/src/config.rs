@@ -611,7 +611,7 @@ impl GenerateConfig {
             .map_err(|e| l.err(key, format!("{}: {}", e.field, e.problem)))?;
         let (w, h) = (self.width(), self.height());
         for set in &lenses {
-            set.camera.resized(w, h).map_err(|e| {
+            set.lens.resized(w, h).map_err(|e| {
                 l.err(
                     "resolution",
                     format!("lens set {} does not scale to {w}×{h}: {e}", set.id),
@@ -972,14 +972,11 @@ mod tests {
         let sets = c.draw_lens_sets(&c.spread().unwrap()).unwrap();
         assert!(sets.len() >= 12);
         for (i, a) in sets.iter().enumerate() {
-            let svdist_camera::Intrinsics::RadialPoly(p) = a.camera.intrinsics() else {
+            let svdist_camera::Intrinsics::RadialPoly(p) = a.lens.intrinsics() else {
                 panic!("lens set {i} is not WoodScape's model");
             };
             assert_eq!(p.aspect_ratio, 1.0, "lens set {i}");
-            assert!(
-                sets[..i].iter().all(|b| b.camera != a.camera),
-                "lens set {i} repeats one"
-            );
+            assert!(sets[..i].iter().all(|b| b.lens != a.lens), "lens set {i} repeats one");
         }
     }
 }

@@ -416,15 +416,7 @@ pub struct SceneFlowImage {
 pub fn decode_scene_flow_exr(bytes: &[u8], path: &Path) -> Result<SceneFlowImage> {
     use exr::prelude::*;
     let bad = |m: String| DatasetError::corrupt(path, m);
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_buffered(Cursor::new(bytes))
-        .map_err(|e| bad(format!("not a readable OpenEXR file: {e}")))?;
-    let layer = image.layer_data;
+    let layer = codec::read_exr_layer(bytes, path)?;
     let (width, height) = (layer.size.width() as u32, layer.size.height() as u32);
     let n = width as usize * height as usize;
     let mut xyz = Vec::with_capacity(3);
@@ -631,7 +623,7 @@ mod generation {
 
     /// Each rig camera's rays, computed once per sequence.
     pub fn rig_rays(rig: &Rig) -> Vec<Arc<Rays>> {
-        rig.cameras.iter().map(|c| Arc::new(Rays::new(&c.camera))).collect()
+        rig.cameras.iter().map(|c| Arc::new(Rays::new(&c.lens))).collect()
     }
 
     impl FlowJob {
@@ -656,7 +648,7 @@ mod generation {
                 .iter()
                 .zip(rays)
                 .map(|(c, rays)| CameraMotion {
-                    camera: c.camera,
+                    camera: c.lens,
                     rays: rays.clone(),
                     backward: PointMotion::new(scene, v * c.extrinsic, v_prev * c.extrinsic, t, t_previous),
                     forward: PointMotion::new(scene, v * c.extrinsic, v_next * c.extrinsic, t, t_next),

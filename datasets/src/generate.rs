@@ -382,7 +382,7 @@ fn rig_at(renderer: &mut Renderer, loaded: &Loaded, kept: &mut Vec<Kept>, k: i64
              which no generated scene gives; nothing of this frame was written: run the same command \
              again to continue",
             renderer.adapter(),
-            c.name
+            c.camera
         )));
     }
     if kept.len() == 3 {
@@ -410,7 +410,7 @@ fn prepare(config: &GenerateConfig, plan: &Plan, pending: &[u64], first: u64) ->
     sequences.dedup_by_key(|s| s.index);
     for seq in &sequences {
         for rig_camera in &plan.rig(seq).cameras {
-            renderer.check_view(&rig_camera.camera).map_err(|e| {
+            renderer.check_view(&rig_camera.lens).map_err(|e| {
                 let [w, h] = config.resolution;
                 DatasetError::config(
                     config.source.file.as_deref().unwrap_or("config"),

@@ -379,7 +379,7 @@ impl Worker {
                 frame: (step as u64) << 20 | j as u64,
                 camera: d.pose,
                 sequence: None,
-                lens: None,
+                lens_set: None,
                 split: Some(Split::Train),
                 next: None,
             },

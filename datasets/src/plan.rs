@@ -77,14 +77,14 @@ impl Plan {
             .map_err(|e| DatasetError::config("config", "lenses", format!("{}: {}", e.field, e.problem)))?
             .into_iter()
             .map(|s| {
-                let camera = s
-                    .camera
+                let lens = s
+                    .lens
                     .resized(w, h)
                     .map_err(|e| DatasetError::config("config", "resolution", format!("lens set {}: {e}", s.id)))?;
-                Ok(LensSet { camera, ..s })
+                Ok(LensSet { lens, ..s })
             })
             .collect::<Result<_>>()?;
-        let poses: Vec<CameraName> = lens_sets.iter().map(|s| s.pose).collect();
+        let poses: Vec<CameraName> = lens_sets.iter().map(|s| s.camera).collect();
         let partition = LensPartition::new(&poses, config.splits.held_out_per_pose);
         let (train, val, test) = config.split_counts();
         let splits = sequence_splits(train, val, test);
@@ -153,7 +153,7 @@ impl Plan {
     }
 
     pub fn rig(&self, seq: &SequencePlan) -> Rig {
-        Rig::new(&self.config.mounts, seq.lenses.map(|id| self.lens_sets[id].camera))
+        Rig::new(&self.config.mounts, seq.lenses.map(|id| self.lens_sets[id].lens))
     }
 
     /// The calibration file of a camera of a sequence.
@@ -161,7 +161,7 @@ impl Plan {
         Calibration {
             name: cam.as_str().to_owned(),
             extrinsic: Extrinsic::from_pose(&self.config.mounts.get(cam).pose()),
-            camera: self.lens_sets[seq.lenses[cam.index()]].camera,
+            camera: self.lens_sets[seq.lenses[cam.index()]].lens,
         }
     }
 
@@ -198,12 +198,12 @@ impl Plan {
             .iter()
             .map(|s| LensEntry {
                 id: s.id,
-                pose: s.pose,
+                pose: s.camera,
                 held_out: held_out.contains(&s.id),
                 intrinsic: manifest::intrinsic_json(&Calibration {
-                    name: s.pose.as_str().into(),
-                    extrinsic: Extrinsic::from_pose(&c.mounts.get(s.pose).pose()),
-                    camera: s.camera,
+                    name: s.camera.as_str().into(),
+                    extrinsic: Extrinsic::from_pose(&c.mounts.get(s.camera).pose()),
+                    camera: s.lens,
                 }),
             })
             .collect();
@@ -299,7 +299,7 @@ mod tests {
     use svdist_camera::{Intrinsics, LensRegion};
 
     fn region_of(set: &LensSet, config: &GenerateConfig) -> Option<LensRegion> {
-        let Intrinsics::RadialPoly(lens) = set.camera.intrinsics() else {
+        let Intrinsics::RadialPoly(lens) = set.lens.intrinsics() else {
             panic!("lens sets are radial polynomials")
         };
         config.lens_space().region_of(&nominal_lens(), lens)
@@ -315,7 +315,7 @@ mod tests {
         assert_eq!(plan.lens_sets.len(), 16);
         for set in &plan.lens_sets {
             // Scaled to the dataset's size, the lens keeps its region.
-            assert_eq!(set.camera.size(), (320, 242));
+            assert_eq!(set.lens.size(), (320, 242));
             assert_eq!(
                 region_of(set, &config),
                 Some(LensRegion::Interpolation),

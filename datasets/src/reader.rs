@@ -39,7 +39,7 @@ pub struct Entry {
     pub camera: CameraName,
     pub sequence: Option<usize>,
     /// The lens set (svdist datasets).
-    pub lens: Option<usize>,
+    pub lens_set: Option<usize>,
     /// The split whose file lists the image; None when no split file lists it.
     pub split: Option<Split>,
     /// Frame t + 1 of the same sequence (svdist datasets).
@@ -65,7 +65,7 @@ impl Filter {
     pub fn matches(&self, e: &Entry) -> bool {
         (self.splits.is_empty() || e.split.is_some_and(|s| self.splits.contains(&s)))
             && (self.cameras.is_empty() || self.cameras.contains(&e.camera))
-            && (self.lenses.is_empty() || e.lens.is_some_and(|l| self.lenses.contains(&l)))
+            && (self.lenses.is_empty() || e.lens_set.is_some_and(|l| self.lenses.contains(&l)))
     }
 }
 
@@ -223,7 +223,7 @@ impl Dataset {
                     frame: f.frame,
                     camera: cam,
                     sequence: Some(f.sequence),
-                    lens: seq.lens(cam),
+                    lens_set: seq.lens(cam),
                     next: f.frame.checked_add(1).filter(|&n| seq.contains(n)),
                 });
             }
@@ -257,7 +257,7 @@ impl Dataset {
                 frame,
                 camera,
                 sequence: None,
-                lens: None,
+                lens_set: None,
                 next: None,
             });
         }

@@ -73,7 +73,7 @@ fn tiny_preset_end_to_end() {
                     .iter()
                     .find(|l| l.intrinsic == intrinsic)
                     .expect("a lens of the manifest");
-                assert_eq!(Some(lens.id), e.lens);
+                assert_eq!(Some(lens.id), e.lens_set);
                 lens.id
             })
             .collect()

@@ -476,7 +476,7 @@ impl Renderer {
             .cameras
             .iter()
             .map(|c| View {
-                camera: &c.camera,
+                camera: &c.lens,
                 camera_to_world: vehicle_to_world * c.extrinsic,
             })
             .collect();

@@ -23,7 +23,8 @@ pub const IMAGE_STD: f64 = 0.225;
 pub struct Item {
     pub name: String,
     pub camera: CameraName,
-    pub lens: Option<usize>,
+    /// The lens set (svdist datasets).
+    pub lens_set: Option<usize>,
     /// `[3][h][w]`, normalised.
     pub image: Vec<f32>,
     /// The camera input at 1/2^k of the size, k = 0..=4, each `[6][h/2^k][w/2^k]`.
@@ -31,8 +32,8 @@ pub struct Item {
     /// Metres, 0 where not valid.
     pub distance: Vec<f32>,
     pub valid: Vec<bool>,
-    /// The calibration at the network's size.
-    pub lens_model: Camera,
+    /// The lens at the network's size.
+    pub lens: Camera,
     /// WoodScape class ids, when loaded.
     pub semantics: Option<Vec<u8>>,
     /// 1 where a pixel may count in the photometric loss: not the own car's body (the paper's
@@ -123,17 +124,17 @@ impl Item {
             next: sample.next.as_ref().map(|i| Source::new(i, motion(true), speed)),
             name: sample.entry.name.clone(),
             camera: sample.entry.camera,
-            lens: sample.entry.lens,
+            lens_set: sample.entry.lens_set,
             image: normalise(&sample.image.data, w, h),
             ct: camera_channels(&camera, input)?,
             distance,
             valid,
-            lens_model: camera,
+            lens: camera,
         })
     }
 
     pub fn size(&self) -> (u32, u32) {
-        self.lens_model.size()
+        self.lens.size()
     }
 }
 

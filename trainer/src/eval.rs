@@ -27,7 +27,7 @@ pub fn load_model(run: &Path, device: &Device) -> Result<(TrainConfig, DistanceN
 
 /// The cap the metrics use for a lens: 80 m for a pinhole, 40 m for every fisheye model.
 pub fn cap_for(item: &Item) -> f32 {
-    if item.lens_model.model_name() == "pinhole" {
+    if item.lens.model_name() == "pinhole" {
         PINHOLE_CAP
     } else {
         FISHEYE_CAP
@@ -179,13 +179,13 @@ mod tests {
         let item = Item {
             name: "x".into(),
             camera: CameraName::RV,
-            lens: None,
+            lens_set: None,
             image: vec![0.0; 12],
             ct: Default::default(),
             // A body pixel at 0.5 m that a prediction of 5 m gets badly wrong.
             distance: vec![5.0, 5.0, 0.5, 0.0],
             valid: vec![true, true, true, false],
-            lens_model: camera,
+            lens: camera,
             semantics: None,
             ego_mask: Some(vec![true, true, false, true]),
             previous: None,

@@ -284,8 +284,8 @@ fn photometric_terms(
     device: &Device,
 ) -> Result<Vec<(&'static str, Tensor<1>, f64)>, TrainError> {
     let ss = cx.ss;
-    let lenses: Vec<LensTensor> = items.iter().map(|it| LensTensor::new(&it.lens_model)).collect();
-    let (ray, ray_valid): (Vec<_>, Vec<_>) = items.iter().map(|it| rays(&it.lens_model, device)).unzip();
+    let lenses: Vec<LensTensor> = items.iter().map(|it| LensTensor::new(&it.lens)).collect();
+    let (ray, ray_valid): (Vec<_>, Vec<_>) = items.iter().map(|it| rays(&it.lens, device)).unzip();
     let (ray, ray_valid) = (Tensor::cat(ray, 0), Tensor::cat(ray_valid, 0));
     let target = unit_range(batch.image.clone());
     let ego = crate::ego_mask::tensor(items, device);

@@ -25,12 +25,12 @@ fn item(lens: RadialPoly, seed: u32) -> Item {
     Item {
         name: format!("{seed:05}_FV"),
         camera: svdist_camera::CameraName::FV,
-        lens: Some(0),
+        lens_set: Some(0),
         image,
         ct: camera_channels(&camera, CameraInput::Ct).unwrap(),
         distance,
         valid: vec![true; n],
-        lens_model: camera,
+        lens: camera,
         semantics: None,
         ego_mask: None,
         previous: None,
@@ -85,7 +85,7 @@ fn every_camera_input_starts_from_the_same_weights() {
     let mut it = item(RadialPoly::WOODSCAPE_FRONT, 0);
     // With the camera channels zero, networks of the same weights give the same output; any
     // weight drawn differently (another architecture, another draw order) changes it.
-    it.ct = camera_channels(&it.lens_model, CameraInput::None).unwrap();
+    it.ct = camera_channels(&it.lens, CameraInput::None).unwrap();
     let outputs: Vec<Vec<f32>> = CameraInput::ALL
         .into_iter()
         .map(|input| {

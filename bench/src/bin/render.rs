@@ -56,7 +56,7 @@ fn main() -> Result<()> {
     for res in &args.resolutions {
         let (w, h) = res.split_once('x').context("resolution must be WxH")?;
         let (w, h): (u32, u32) = (w.parse()?, h.parse()?);
-        let lenses: [Camera; 4] = std::array::from_fn(|i| sets[i].camera.resized(w, h).expect("a valid lens"));
+        let lenses: [Camera; 4] = std::array::from_fn(|i| sets[i].lens.resized(w, h).expect("a valid lens"));
         let rig = Rig::new(&Mounts::default(), lenses);
         let duration = scene.ego.trajectory.duration();
         renderer.render_rig(&gpu_scene, &scene, 0.0, &rig)?; // warm-up: pipelines, ray tables

@@ -67,7 +67,7 @@ fn lens(args: &Args, width: u32, height: u32) -> Result<Camera> {
                 .and_then(|n| n.parse().ok())
                 .with_context(|| format!("--lens must be `front` or `set:N`, got `{other}`"))?;
             let sets = sample_lens_sets(n + 1, &Spread::WOODSCAPE, args.seed, &nominal)?;
-            sets[n].camera
+            sets[n].lens
         }
     };
     Ok(camera.resized(width, height)?)
