@@ -96,6 +96,18 @@ pub fn encode_distance_exr(width: u32, height: u32, distance: &[f32], valid: &[b
         Text::from(DISTANCE_UNITS_ATTRIBUTE),
         exr::meta::attribute::AttributeValue::Text(Text::from("m")),
     );
+    write_exr_layer(width, height, attributes, channels)
+}
+
+/// One layer as OpenEXR bytes, with svdist's fixed encoding (ZIP per 16 scan lines, increasing
+/// line order), so that the same samples always give the same bytes.
+pub fn write_exr_layer(
+    width: u32,
+    height: u32,
+    attributes: exr::prelude::LayerAttributes,
+    channels: exr::prelude::AnyChannels<exr::prelude::FlatSamples>,
+) -> Vec<u8> {
+    use exr::prelude::*;
     let encoding = Encoding {
         compression: Compression::ZIP16,
         blocks: Blocks::ScanLines,

@@ -24,7 +24,6 @@
 //! written invalid; scene flow as a float32 OpenEXR with channels R, G, B = x, y, z (0 where the
 //! distance is invalid) and a `svdistSceneFlow` text attribute that says so.
 
-use std::io::Cursor;
 use std::path::Path;
 
 use glam::{DMat3, DVec2, DVec3};
@@ -379,29 +378,13 @@ pub fn encode_scene_flow_exr(flow: &SceneFlow) -> Vec<u8> {
         AnyChannel::new("G", FlatSamples::F32(channel(1))),
         AnyChannel::new("B", FlatSamples::F32(channel(2))),
     ]));
-    let encoding = Encoding {
-        compression: Compression::ZIP16,
-        blocks: Blocks::ScanLines,
-        line_order: LineOrder::Increasing,
-    };
     let mut attributes = LayerAttributes::default();
     // One attribute only: the crate writes these from a hash map, whose order would vary.
     attributes.other.insert(
         Text::from(SCENE_FLOW_ATTRIBUTE),
         AttributeValue::Text(Text::from(SCENE_FLOW_DESCRIPTION)),
     );
-    let layer = Layer::new(
-        (flow.width as usize, flow.height as usize),
-        attributes,
-        encoding,
-        channels,
-    );
-    let mut out = Cursor::new(Vec::new());
-    Image::from_layer(layer)
-        .write()
-        .to_buffered(&mut out)
-        .expect("EXR encoding of an in-memory image cannot fail");
-    out.into_inner()
+    codec::write_exr_layer(flow.width, flow.height, attributes, channels)
 }
 
 /// A scene flow file, decoded (the file has no validity: take the distance file's).

@@ -368,22 +368,9 @@ fn rig_at(renderer: &mut Renderer, loaded: &Loaded, kept: &mut Vec<Kept>, k: i64
         return Ok(frames.clone());
     }
     let frames = Arc::new(renderer.render_rig(gpu, scene, t, rig)?);
-    // Every generated scene puts ground and the car's own body in every camera, so an image
-    // without a valid pixel is a driver failing mid-run (seen once from lavapipe under heavy
-    // load), never a scene: refuse it rather than write it, or reuse it as a neighbour's.
-    if let Some((c, _)) = rig
-        .cameras
-        .iter()
-        .zip(frames.iter())
-        .find(|(_, f)| f.valid_count() == 0)
-    {
-        return Err(DatasetError::Invalid(format!(
-            "{} rendered camera {} of sequence {index} at t = {t} s as an image with no valid pixel, \
-             which no generated scene gives; nothing of this frame was written: run the same command \
-             again to continue",
-            renderer.adapter(),
-            c.camera
-        )));
+    for (c, f) in rig.cameras.iter().zip(frames.iter()) {
+        let what = format!("camera {} of sequence {index} at t = {t} s", c.camera);
+        crate::render::refuse_blank(f, &renderer.adapter(), what)?;
     }
     if kept.len() == 3 {
         kept.remove(0);

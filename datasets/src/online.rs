@@ -348,7 +348,10 @@ impl Worker {
                 camera: &calibration.camera,
                 camera_to_world: scene.ego.trajectory.pose_at(t) * extrinsic,
             };
-            renderer.render(gpu, scene, t, &[view]).map(|mut f| f.remove(0))
+            let frame = renderer.render(gpu, scene, t, &[view])?.remove(0);
+            let what = format!("a training image of scene {} at t = {t} s", d.scene);
+            crate::render::refuse_blank(&frame, &renderer.adapter(), what)?;
+            Ok::<_, DatasetError>(frame)
         };
         let frame = render(d.time)?;
         let rgb = |data: Vec<u8>| RgbImage {

@@ -12,6 +12,19 @@ use crate::error::Result;
 use crate::plan::timestamp_us;
 
 /// The ego vehicle's data at time `t` of a scene: timestamp, speed, pose, and its body's id.
+/// Every generated scene puts ground and the car's own body in every camera, so an image without
+/// a valid pixel is a driver failing mid-run (seen once from lavapipe under heavy load), never a
+/// scene: refuse it rather than write it or train on it. `what` names the image.
+pub fn refuse_blank(frame: &svdist_renderer::Frame, adapter: &str, what: impl std::fmt::Display) -> Result<()> {
+    if frame.valid_count() > 0 {
+        return Ok(());
+    }
+    Err(crate::error::DatasetError::Invalid(format!(
+        "{adapter} rendered {what} as an image with no valid pixel, which no generated scene gives; \
+         nothing of it was used: run the same command again to continue"
+    )))
+}
+
 pub fn vehicle_at(scene: &Scene, t: f64) -> VehicleData {
     let trajectory = &scene.ego.trajectory;
     VehicleData {
