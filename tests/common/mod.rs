@@ -59,3 +59,17 @@ pub fn files_under(root: &Path) -> std::collections::BTreeMap<std::path::PathBuf
     walk(root, root, &mut out);
     out
 }
+
+/// The tiny preset, rendered once per test binary (rendering is slow on a CPU).
+pub fn tiny_dataset() -> &'static Path {
+    static DIR: std::sync::OnceLock<(tempfile::TempDir, std::path::PathBuf)> = std::sync::OnceLock::new();
+    &DIR.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("tiny");
+        let config = svdist_datasets::GenerateConfig::preset(svdist_datasets::Preset::Tiny);
+        svdist_datasets::generate(&config, &svdist_datasets::GenerateOptions::new(&out))
+            .expect("generate --preset tiny");
+        (dir, out)
+    })
+    .1
+}

@@ -6,51 +6,25 @@
 //! The runs train on the WoodScape-shaped fixture (self-supervised, the pose network): nothing is
 //! rendered, so each run takes well under a second.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use burn::prelude::Device;
+use common::{serial, six_pose_net_steps, woodscape_fixture};
 use svdist_trainer::eval::load_model;
-use svdist_trainer::model::ModelConfig;
-use svdist_trainer::self_supervised::{Mode, PoseSource, SelfSupervisedConfig};
 use svdist_trainer::training::{TrainConfig, intact_checkpoint, latest_checkpoint, train};
-
-fn fixture() -> &'static Path {
-    Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../datasets/tests/fixtures/woodscape"
-    ))
-}
-
-/// burn seeds its CPU backend globally: two trainings in parallel threads would draw each
-/// other's initial weights. Tests that train take this lock.
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    LOCK.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// Six steps, a checkpoint every three: step 3 and step 6 are on disk.
-fn config() -> TrainConfig {
-    TrainConfig {
-        model: ModelConfig::new().with_base_channels(4),
-        mode: Mode::SelfSupervised,
-        self_supervised: SelfSupervisedConfig {
-            pose: PoseSource::Net,
-            pose_base_channels: 4,
-            ..Default::default()
-        },
-        steps: 6,
-        batch_size: 1,
-        width: 64,
-        height: 64,
-        checkpoint_every: 3,
-        log_every: 1,
-        ..Default::default()
-    }
-}
 
 fn trained() -> tempfile::TempDir {
     let run = tempfile::tempdir().unwrap();
-    train(fixture(), run.path(), &config(), false, &Device::flex()).unwrap();
+    train(
+        woodscape_fixture(),
+        run.path(),
+        &six_pose_net_steps(),
+        false,
+        &Device::flex(),
+    )
+    .unwrap();
     run
 }
 
@@ -109,7 +83,7 @@ fn a_damaged_checkpoint_falls_back_to_the_previous_one_or_fails_naming_the_file(
         assert!(checkpoint.verified);
         load_model(run.path(), &device).unwrap();
         // --resume continues from step 3 and writes an intact step 6 again.
-        let summary = train(fixture(), run.path(), &config(), true, &device).unwrap();
+        let summary = train(woodscape_fixture(), run.path(), &six_pose_net_steps(), true, &device).unwrap();
         assert_eq!((summary.steps, summary.trained), (6, 3), "{file}");
         assert_eq!(intact_checkpoint(run.path()).unwrap().step, 6, "{file}");
 
@@ -124,7 +98,7 @@ fn a_damaged_checkpoint_falls_back_to_the_previous_one_or_fails_naming_the_file(
             err.contains(&format!("step-00000006/{file}")) && err.contains("damaged"),
             "{err}"
         );
-        let Err(err) = train(fixture(), run.path(), &config(), true, &device) else {
+        let Err(err) = train(woodscape_fixture(), run.path(), &six_pose_net_steps(), true, &device) else {
             panic!("{file}: a run resumed with both checkpoints damaged");
         };
         let err = err.to_string();
@@ -157,8 +131,11 @@ fn checkpoints_without_checksums_still_load() {
     assert_eq!(checkpoint.step, 6);
     assert!(!checkpoint.verified);
     load_model(run.path(), &Device::flex()).unwrap();
-    let more = TrainConfig { steps: 7, ..config() };
-    train(fixture(), run.path(), &more, true, &Device::flex()).unwrap();
+    let more = TrainConfig {
+        steps: 7,
+        ..six_pose_net_steps()
+    };
+    train(woodscape_fixture(), run.path(), &more, true, &Device::flex()).unwrap();
     let checkpoint = intact_checkpoint(run.path()).unwrap();
     assert_eq!(checkpoint.step, 7);
     assert!(checkpoint.verified, "new checkpoints get checksums");
@@ -224,7 +201,14 @@ fn a_killed_saves_leftovers_are_removed_on_resume_and_nothing_else() {
     for f in stale.iter().chain(&foreign) {
         std::fs::write(f, b"").unwrap();
     }
-    train(fixture(), run.path(), &config(), true, &Device::flex()).unwrap();
+    train(
+        woodscape_fixture(),
+        run.path(),
+        &six_pose_net_steps(),
+        true,
+        &Device::flex(),
+    )
+    .unwrap();
     assert_eq!(latest_checkpoint(run.path()).unwrap().0, 6);
     for f in &stale {
         assert!(!f.exists(), "{} survived the resume", f.display());

@@ -6,13 +6,14 @@
 
 #![cfg(unix)]
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use burn::prelude::Device;
+use common::{six_pose_net_steps, woodscape_fixture};
 use proptest::prelude::*;
-use svdist_trainer::model::ModelConfig;
-use svdist_trainer::self_supervised::{Mode, PoseSource, SelfSupervisedConfig};
 use svdist_trainer::training::{TrainConfig, intact_checkpoint, run_config, train};
 
 /// Values a user (or a damaged disk) may put in place of a valid one.
@@ -128,36 +129,13 @@ fn mutated(text: &str, ms: &[Mutation]) -> String {
     ms.iter().fold(text.to_owned(), |t, m| apply(&t, m))
 }
 
-fn small_config() -> TrainConfig {
-    TrainConfig {
-        model: ModelConfig::new().with_base_channels(4),
-        mode: Mode::SelfSupervised,
-        self_supervised: SelfSupervisedConfig {
-            pose: PoseSource::Net,
-            pose_base_channels: 4,
-            ..Default::default()
-        },
-        steps: 6,
-        batch_size: 1,
-        width: 64,
-        height: 64,
-        checkpoint_every: 3,
-        log_every: 1,
-        ..Default::default()
-    }
-}
-
 /// One trained run (checkpoints at steps 3 and 6) for every case that needs one.
 fn run() -> &'static Path {
     static RUN: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     &RUN.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
         let run = dir.path().join("run");
-        let data = Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../datasets/tests/fixtures/woodscape"
-        ));
-        train(data, &run, &small_config(), false, &Device::flex()).unwrap();
+        train(woodscape_fixture(), &run, &six_pose_net_steps(), false, &Device::flex()).unwrap();
         (dir, run)
     })
     .1
@@ -179,7 +157,7 @@ proptest! {
         ms in prop::collection::vec(mutation(), 1..4),
     ) {
         let base = if full {
-            serde_json::to_string_pretty(&small_config()).unwrap()
+            serde_json::to_string_pretty(&six_pose_net_steps()).unwrap()
         } else {
             "{\n  \"steps\": 6,\n  \"batch_size\": 1,\n  \"model\": {\n    \"base_channels\": 4\n  }\n}".to_owned()
         };

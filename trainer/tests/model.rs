@@ -1,7 +1,10 @@
 //! The network on synthetic tensors: C_t wiring, learning, checkpoints.
 
+mod common;
+
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
+use common::serial;
 use svdist_camera::{Camera, RadialPoly};
 use svdist_trainer::camera_input::camera_channels;
 use svdist_trainer::data::{Item, batch};
@@ -36,13 +39,6 @@ fn item(lens: RadialPoly, seed: u32) -> Item {
         previous: None,
         next: None,
     }
-}
-
-/// burn seeds its CPU backend globally: a test that seeds must not interleave with another's
-/// initialisation, or it draws other weights than the seed says.
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 fn output(model: &DistanceNet, it: &Item, device: &Device) -> Vec<f32> {

@@ -4,10 +4,11 @@
 //! training run writes it under its checksums, byte for byte the same each time; weights
 //! without it (older checkpoints) still load.
 
-use std::path::Path;
+mod common;
 
 use burn::prelude::*;
 use burn::tensor::Distribution;
+use common::{serial, values, woodscape_fixture};
 use svdist_trainer::checkpoint::{
     META_INPUT, META_MODEL_CONFIG, META_OUTPUT, META_VERSION, METADATA_VERSION, ModelMetadata, canonical_safetensors,
     safetensors_metadata,
@@ -15,16 +16,6 @@ use svdist_trainer::checkpoint::{
 use svdist_trainer::model::{CLASSES, CT_CHANNELS, CameraInput, EncoderKind, ModelConfig};
 use svdist_trainer::self_supervised::{Mode, PoseSource, SelfSupervisedConfig};
 use svdist_trainer::training::{TrainConfig, intact_checkpoint, load_weights, model_safetensors, run_config, train};
-
-/// burn seeds its CPU backend globally: tests that draw weights take this lock.
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    LOCK.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn values(t: Tensor<4>) -> Vec<f32> {
-    t.into_data().try_to_vec::<f32>().unwrap()
-}
 
 fn forward(net: &svdist_trainer::model::DistanceNet, seed: u64, (w, h): (usize, usize)) -> Vec<f32> {
     let device = Device::flex();
@@ -176,13 +167,6 @@ fn weights_without_the_metadata_still_load() {
     assert!(err.contains(META_INPUT), "{err}");
 }
 
-fn fixture() -> &'static Path {
-    Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../datasets/tests/fixtures/woodscape"
-    ))
-}
-
 #[test]
 fn a_training_run_writes_the_metadata_under_its_checksums_reproducibly() {
     let _serial = serial();
@@ -204,7 +188,7 @@ fn a_training_run_writes_the_metadata_under_its_checksums_reproducibly() {
     };
     let runs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
     for run in &runs {
-        train(fixture(), run.path(), &config, false, &Device::flex()).unwrap();
+        train(woodscape_fixture(), run.path(), &config, false, &Device::flex()).unwrap();
     }
     let checkpoint = intact_checkpoint(runs[0].path()).unwrap();
     assert!(checkpoint.verified, "the file with its metadata matches checksums.json");

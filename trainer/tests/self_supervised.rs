@@ -1,77 +1,17 @@
-//! Self-supervised training: the photometric loss's gradient with respect to distance against
-//! finite differences, training on a tiny generated dataset with ground-truth poses against the
-//! untrained network, the WoodScape-shaped fixture one flag away from real data, and the
-//! multi-task network.
+//! Self-supervised training without rendering: the photometric loss's gradient with respect to
+//! distance against finite differences, and the WoodScape-shaped fixture one flag away from real
+//! data. Training on rendered datasets is in the workspace's `tests/train_self_supervised.rs`.
 
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+mod common;
 
 use burn::prelude::*;
+use common::{log, self_supervised, serial, values, woodscape_fixture};
 use svdist_camera::{Camera, Pose, RadialPoly};
-use svdist_datasets::{GenerateConfig, GenerateOptions, Preset, Split, generate};
-use svdist_trainer::eval::evaluate;
 use svdist_trainer::losses::{ReconstructionConfig, RobustLossConfig, Source, reconstruction_loss};
-use svdist_trainer::model::ModelConfig;
 use svdist_trainer::projection::{LensTensor, grid_to_pixel, rays};
-use svdist_trainer::self_supervised::{Mode, PoseSource, SelfSupervisedConfig};
+use svdist_trainer::self_supervised::{Mode, PoseSource};
 use svdist_trainer::training::{TrainConfig, latest_checkpoint, train};
 use svdist_trainer::view_synthesis::{pose_tensors, synthesise};
-
-fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-    t.into_data().try_to_vec::<f32>().unwrap()
-}
-
-/// One tiny dataset for every test of this binary (rendering is slow on a CPU).
-fn tiny() -> &'static Path {
-    static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    &DIR.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("tiny");
-        generate(&GenerateConfig::preset(Preset::Tiny), &GenerateOptions::new(&out)).expect("generate --preset tiny");
-        (dir, out)
-    })
-    .1
-}
-
-fn woodscape_fixture() -> &'static Path {
-    Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../datasets/tests/fixtures/woodscape"
-    ))
-}
-
-/// burn seeds its CPU backend globally: two trainings in parallel threads would draw each
-/// other's initial weights. Tests that train take this lock.
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    LOCK.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn self_supervised(steps: usize, pose: PoseSource) -> TrainConfig {
-    TrainConfig {
-        model: ModelConfig::new().with_base_channels(8),
-        mode: Mode::SelfSupervised,
-        self_supervised: SelfSupervisedConfig {
-            pose,
-            ..Default::default()
-        },
-        steps,
-        batch_size: 2,
-        width: 128,
-        height: 96,
-        checkpoint_every: steps,
-        log_every: 1,
-        ..Default::default()
-    }
-}
-
-fn log(run: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(run.join("metrics.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
-}
 
 /// A texture of a few sinusoids per channel in [0.1, 0.9], with periods of 5–9 px: sharp enough
 /// that a tenth of a pixel changes the sampled colour clearly.
@@ -274,84 +214,7 @@ fn photometric_gradient_with_respect_to_distance_matches_finite_differences() {
     }));
 }
 
-/// Abs Rel on the train split of the tiny dataset.
-fn abs_rel(run: &Path) -> f64 {
-    let report = evaluate(run, tiny(), Split::Train, false, &Device::flex()).unwrap();
-    assert!(report.overall.images > 0, "{report:?}");
-    report.overall.abs_rel
-}
-
-/// The tiny preset's train split: one sequence of three frames × four cameras.
-const TRAIN_IMAGES: usize = 12;
-const STEPS: usize = 90;
-
-/// Test 2: self-supervised training with the ground-truth ego poses (metric, so no median
-/// scaling is needed) lowers the photometric loss and the Abs Rel of the train images below
-/// those of the untrained network: a run of one step at a learning rate of 1e-12, which keeps the
-/// initial weights of the same seed.
-///
-/// The data order is a permutation per epoch (six steps of two images), so the first and the last
-/// epoch see the same twelve images: their mean photometric losses compare the network, not the
-/// batches. Measured (90 steps at 1e-3, 128×96, base width 8; 33 s of training in a debug build
-/// on a loaded 2-core machine, 62 s for the whole test with rendering and evaluation): the
-/// photometric loss 0.0759 → 0.0501 (1.51×), Abs Rel 8.41 → 4.40 (1.91×); asserted: at least
-/// 1.25× and 1.5× lower. (A 1e-3 run of 60 steps gave 1.45× and 1.70×; the loss is flat for
-/// about the first five epochs, then falls.) Abs Rel
-/// is large in absolute terms because the metric counts the own car's body (valid ground truth
-/// at well under a metre), which the ego mask keeps out of the photometric loss.
-#[test]
-fn self_supervised_training_lowers_the_photometric_loss_and_abs_rel() {
-    let data = tiny();
-    let _serial = serial();
-    let device = Device::flex();
-    let started = std::time::Instant::now();
-    let run = tempfile::tempdir().unwrap();
-    // A higher rate than the paper's and no drop: the test has 90 steps, not 20 epochs.
-    let config = TrainConfig {
-        learning_rate: 1e-3,
-        drop_at: 1.0,
-        ..self_supervised(STEPS, PoseSource::Gt)
-    };
-    train(data, run.path(), &config, false, &device).unwrap();
-    let seconds = started.elapsed().as_secs_f64();
-    let untrained = tempfile::tempdir().unwrap();
-    let frozen = TrainConfig {
-        learning_rate: 1e-12,
-        final_learning_rate: 1e-12,
-        ..self_supervised(1, PoseSource::Gt)
-    };
-    train(data, untrained.path(), &frozen, false, &device).unwrap();
-
-    let photometric: Vec<f64> = log(run.path())
-        .iter()
-        .map(|l| {
-            l["photometric"]
-                .as_f64()
-                .expect("a photometric field in every log line")
-        })
-        .collect();
-    assert_eq!(photometric.len(), STEPS);
-    let per_epoch = TRAIN_IMAGES / config.batch_size;
-    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
-    let (first, last) = (mean(&photometric[..per_epoch]), mean(&photometric[STEPS - per_epoch..]));
-    let (before, after) = (abs_rel(untrained.path()), abs_rel(run.path()));
-    eprintln!(
-        "{STEPS} steps in {seconds:.1} s; photometric loss, first epoch {first:.4}, last {last:.4} ({:.2}×); \
-         Abs Rel untrained {before:.3}, trained {after:.3} ({:.2}×)",
-        first / last,
-        before / after
-    );
-    assert!(
-        last * 1.25 < first,
-        "the photometric loss fell from {first} to {last} only"
-    );
-    assert!(
-        after * 1.5 < before,
-        "Abs Rel {after} after training, {before} untrained"
-    );
-}
-
-/// Test 3: the WoodScape-shaped fixture trains self-supervised with `--pose net` (WoodScape has
+/// Test 2: the WoodScape-shaped fixture trains self-supervised with `--pose net` (WoodScape has
 /// no ego poses, only speed and timestamps for the translation's length): of its two train
 /// images only 00000_FV has a previous frame, and training goes on with that one. `--pose gt`
 /// and the supervised mode fail, each saying why.
@@ -392,36 +255,4 @@ fn woodscape_fixture_trains_with_the_pose_network_and_refuses_what_it_cannot() {
         .to_string();
     assert!(err.contains("WoodScape") && err.contains("no distance"), "{err}");
     eprintln!("WoodScape fixture: {:.1} s", started.elapsed().as_secs_f64());
-}
-
-/// Test 4: the multi-task network (semantic decoder, guidance of the distance decoder, Kendall's
-/// weighting, μ_t in a fraction of the steps) trains self-supervised: every log line has a finite
-/// cross-entropy and σ1, σ2, and evaluation reports an mIoU in [0, 1].
-#[test]
-fn the_multi_task_network_trains_self_supervised() {
-    let data = tiny();
-    let _serial = serial();
-    let device = Device::flex();
-    let started = std::time::Instant::now();
-    let run = tempfile::tempdir().unwrap();
-    let mut config = self_supervised(3, PoseSource::Gt);
-    config.model = config.model.with_semantic_guidance(true);
-    assert!(config.model.semantic && config.model.guidance);
-    train(data, run.path(), &config, false, &device).unwrap();
-    let lines = log(run.path());
-    assert_eq!(lines.len(), 3);
-    for line in &lines {
-        for key in ["cross_entropy", "sigma_1", "sigma_2", "photometric", "loss"] {
-            let v = line[key].as_f64().unwrap_or_else(|| panic!("no {key} in {line}"));
-            assert!(v.is_finite(), "{key} = {v} in {line}");
-        }
-        assert!(line["sigma_1"].as_f64().unwrap() > 0.0 && line["sigma_2"].as_f64().unwrap() > 0.0);
-    }
-    let report = evaluate(run.path(), data, Split::Train, false, &device).unwrap();
-    let miou = report.miou.expect("an mIoU for a network with the semantic decoder");
-    assert!((0.0..=1.0).contains(&miou), "mIoU {miou}");
-    eprintln!(
-        "multi-task: {lines:?}; mIoU {miou:.3}; {:.1} s",
-        started.elapsed().as_secs_f64()
-    );
 }

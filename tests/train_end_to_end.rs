@@ -1,34 +1,20 @@
 //! Train → eval → predict on a tiny generated dataset, resume after a simulated kill, and the
 //! bad inputs a user meets first.
 
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+mod common;
+#[path = "../trainer/tests/common/mod.rs"]
+mod trainer_common;
+
+use std::path::Path;
 
 use burn::prelude::Device;
-use svdist_datasets::{GenerateConfig, GenerateOptions, Preset, Split, generate};
+use common::tiny_dataset as tiny;
+use svdist_datasets::Split;
 use svdist_trainer::eval::evaluate;
 use svdist_trainer::inference::predict;
 use svdist_trainer::model::ModelConfig;
 use svdist_trainer::training::{TrainConfig, latest_checkpoint, train};
-
-/// One tiny dataset for every test of this binary (rendering is slow on a CPU).
-fn tiny() -> &'static Path {
-    static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
-    &DIR.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let out = dir.path().join("tiny");
-        generate(&GenerateConfig::preset(Preset::Tiny), &GenerateOptions::new(&out)).expect("generate --preset tiny");
-        (dir, out)
-    })
-    .1
-}
-
-/// burn seeds its CPU backend globally: two trainings in parallel threads would draw each
-/// other's initial weights. Tests that train take this lock.
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    LOCK.lock().unwrap_or_else(|e| e.into_inner())
-}
+use trainer_common::serial;
 
 fn config(steps: usize) -> TrainConfig {
     TrainConfig {

@@ -2,6 +2,9 @@
 //! same losses bit for bit, and a run killed and resumed continues the same stream, so its
 //! losses are those of a run that never stopped.
 
+#[path = "../trainer/tests/common/mod.rs"]
+mod trainer_common;
+
 use std::path::Path;
 
 use burn::prelude::Device;
@@ -11,13 +14,7 @@ use svdist_datasets::{GenerateConfig, Preset, SampleSource};
 use svdist_trainer::TrainError;
 use svdist_trainer::model::{CameraInput, ModelConfig};
 use svdist_trainer::training::{TrainConfig, train_from};
-
-/// burn seeds its CPU backend globally: trainings in parallel threads would draw each other's
-/// initial weights.
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    LOCK.lock().unwrap_or_else(|e| e.into_inner())
-}
+use trainer_common::serial;
 
 fn config(steps: usize, input: CameraInput) -> TrainConfig {
     TrainConfig {
