@@ -58,15 +58,7 @@ impl ExperimentPreset {
                 sequences: 48,
                 frames: 20,
                 resolution: "1280x966".into(),
-                train: TrainConfig {
-                    model: ModelConfig::new().with_base_channels(64).with_blocks([2, 2, 2, 2]),
-                    steps: 20_000,
-                    batch_size: 8,
-                    width: 512,
-                    height: 384,
-                    checkpoint_every: 500,
-                    ..Default::default()
-                },
+                train: super::full_training(),
                 seeds: 3,
             },
         }

@@ -121,15 +121,7 @@ impl DiversityPreset {
                 lenses: vec![Some(4), Some(16), Some(64), Some(256), None],
                 inputs: CameraInput::ALL.to_vec(),
                 seeds: 5,
-                train: TrainConfig {
-                    model: ModelConfig::new().with_base_channels(64).with_blocks([2, 2, 2, 2]),
-                    steps: 20_000,
-                    batch_size: 8,
-                    width: 512,
-                    height: 384,
-                    checkpoint_every: 500,
-                    ..Default::default()
-                },
+                train: super::full_training(),
                 world: Preset::Default,
                 train_sequences: 64,
                 train_frames: 21,
@@ -471,18 +463,6 @@ fn by_seed(
         .collect()
 }
 
-/// [`by_seed`]'s values in seed order.
-fn values(
-    results: &[RunResult],
-    n: Option<usize>,
-    input: CameraInput,
-    set: usize,
-    camera: Option<&str>,
-    metric: Metric,
-) -> Vec<f64> {
-    by_seed(results, n, input, set, camera, metric).into_values().collect()
-}
-
 /// Abs Rel of `input` minus that of `none`, paired by seed (the seeds both have).
 fn paired_abs_rel(results: &[RunResult], n: Option<usize>, input: CameraInput, set: usize) -> Interval {
     let a = by_seed(results, n, input, set, None, |m| m.abs_rel);
@@ -568,7 +548,7 @@ fn report(s: &DiversitySettings, results: &[RunResult], seconds: f64) -> String 
         for &n in &s.lenses {
             md.push_str(&format!("| {} |", lens_label(n)));
             for &input in &s.inputs {
-                let v = values(results, n, input, k, None, |m| m.abs_rel);
+                let v = by_seed(results, n, input, k, None, |m| m.abs_rel).into_values().collect::<Vec<_>>();
                 md.push_str(&format!(" {} |", mean_interval(&v).display(3)));
             }
             if none_in {
@@ -593,7 +573,7 @@ fn report(s: &DiversitySettings, results: &[RunResult], seconds: f64) -> String 
                 for (_, metric) in METRICS {
                     md.push_str(&format!(
                         " {} |",
-                        mean_interval(&values(results, n, input, k, None, metric)).display(3)
+                        mean_interval(&by_seed(results, n, input, k, None, metric).into_values().collect::<Vec<_>>()).display(3)
                     ));
                 }
                 md.push('\n');
@@ -612,7 +592,7 @@ fn report(s: &DiversitySettings, results: &[RunResult], seconds: f64) -> String 
             for &input in &s.inputs {
                 md.push_str(&format!("| {set} | {} | {input} |", lens_label(n)));
                 for cam in CameraName::ALL {
-                    let v = values(results, n, input, k, Some(cam.as_str()), |m| m.abs_rel);
+                    let v = by_seed(results, n, input, k, Some(cam.as_str()), |m| m.abs_rel).into_values().collect::<Vec<_>>();
                     md.push_str(&format!(" {} |", mean_interval(&v).display(3)));
                 }
                 md.push('\n');
@@ -625,7 +605,7 @@ fn report(s: &DiversitySettings, results: &[RunResult], seconds: f64) -> String 
     for (k, (set, _)) in TEST_SETS.iter().enumerate() {
         for &n in &s.lenses {
             for &input in &s.inputs {
-                let v: Vec<String> = values(results, n, input, k, None, |m| m.abs_rel)
+                let v: Vec<String> = by_seed(results, n, input, k, None, |m| m.abs_rel).into_values().collect::<Vec<_>>()
                     .iter()
                     .map(|x| format!("{x:.4}"))
                     .collect();
@@ -656,7 +636,7 @@ fn chart(s: &DiversitySettings, results: &[RunResult], path: &Path) -> Result<()
                         .lenses
                         .iter()
                         .map(|&n| {
-                            let i = mean_interval(&values(results, n, input, k, None, |m| m.abs_rel));
+                            let i = mean_interval(&by_seed(results, n, input, k, None, |m| m.abs_rel).into_values().collect::<Vec<_>>());
                             (x(n), i.mean, i.half_width)
                         })
                         .collect(),
