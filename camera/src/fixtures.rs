@@ -1,8 +1,11 @@
-//! Test fixtures for the crates that test against every camera model (feature `test-fixtures`).
+//! Test fixtures for this and the dependent crates (feature `test-fixtures`): a lens of every
+//! camera model, and the input mutations of the fuzz tests ([`fuzz`]).
 
 use crate::camera::{Camera, Intrinsics};
 use crate::model::CameraModel;
 use crate::models::*;
+
+pub mod fuzz;
 
 /// The size the reference lenses of [`every_model`] are given for (but WoodScape's front lens,
 /// which comes at its published 1280×966).

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use glam::{DVec2, DVec3};
 use proptest::prelude::*;
+use svdist_camera::fixtures::fuzz::{apply, mutation};
 use svdist_camera::*;
 
 fn front_text() -> String {
@@ -32,48 +33,6 @@ fn nan_fields_are_named_by_their_full_json_path() {
     }
 }
 
-/// Byte offsets and lengths of the numbers in a JSON text.
-fn numbers(text: &[u8]) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut i = 0;
-    let mut in_string = false;
-    while i < text.len() {
-        let c = text[i];
-        if in_string {
-            if c == b'\\' {
-                i += 1;
-            } else if c == b'"' {
-                in_string = false;
-            }
-            i += 1;
-            continue;
-        }
-        if c == b'"' {
-            in_string = true;
-            i += 1;
-            continue;
-        }
-        if c == b'-' || c.is_ascii_digit() {
-            let start = i;
-            while i < text.len() && matches!(text[i], b'-' | b'+' | b'.' | b'e' | b'E' | b'0'..=b'9') {
-                i += 1;
-            }
-            out.push((start, i - start));
-            continue;
-        }
-        i += 1;
-    }
-    out
-}
-
-#[derive(Debug, Clone)]
-enum Mutation {
-    Flip { at: usize, xor: u8 },
-    Truncate { keep: usize },
-    Splice { from: usize, len: usize, to: usize },
-    Number { which: usize, value: &'static str },
-}
-
 const ODD_NUMBERS: [&str; 12] = [
     "NaN",
     "Infinity",
@@ -88,47 +47,6 @@ const ODD_NUMBERS: [&str; 12] = [
     "\"x\"",
     "4294967296",
 ];
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    prop_oneof![
-        (any::<usize>(), 1u8..=255).prop_map(|(at, xor)| Mutation::Flip { at, xor }),
-        any::<usize>().prop_map(|keep| Mutation::Truncate { keep }),
-        (any::<usize>(), 0usize..64, any::<usize>()).prop_map(|(from, len, to)| Mutation::Splice { from, len, to }),
-        (any::<usize>(), prop::sample::select(ODD_NUMBERS.to_vec()))
-            .prop_map(|(which, value)| Mutation::Number { which, value }),
-    ]
-}
-
-fn apply(text: &[u8], mutations: &[Mutation]) -> Vec<u8> {
-    let mut t = text.to_vec();
-    for m in mutations {
-        if t.is_empty() {
-            break;
-        }
-        match *m {
-            Mutation::Flip { at, xor } => {
-                let n = t.len();
-                t[at % n] ^= xor;
-            }
-            Mutation::Truncate { keep } => t.truncate(keep % (t.len() + 1)),
-            Mutation::Splice { from, len, to } => {
-                let from = from % t.len();
-                let piece: Vec<u8> = t[from..(from + len).min(t.len())].to_vec();
-                let to = to % (t.len() + 1);
-                t.splice(to..to, piece);
-            }
-            Mutation::Number { which, value } => {
-                let nums = numbers(&t);
-                if nums.is_empty() {
-                    continue;
-                }
-                let (start, len) = nums[which % nums.len()];
-                t.splice(start..start + len, value.bytes());
-            }
-        }
-    }
-    t
-}
 
 fn check_accepted(cal: &Calibration) {
     let cam = &cal.camera;
@@ -162,7 +80,7 @@ proptest! {
 
     #[test]
     fn mutated_calibration_json_never_panics_and_accepted_is_valid(
-        mutations in prop::collection::vec(mutation(), 1..4)
+        mutations in prop::collection::vec(mutation(&ODD_NUMBERS), 1..4)
     ) {
         let text = apply(front_text().as_bytes(), &mutations);
         let text = String::from_utf8_lossy(&text).into_owned();

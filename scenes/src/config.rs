@@ -409,9 +409,6 @@ impl SceneConfig {
 
     /// `validate`, with the dotted key path each problem is about: `Err((key, message))`.
     fn check(&self) -> std::result::Result<(), (String, String)> {
-        fn fail<T>(key: &str, message: String) -> std::result::Result<T, (String, String)> {
-            Err((key.to_string(), message))
-        }
         type Check = std::result::Result<(), (String, String)>;
         let pos = |name: &str, v: f64, max: f64| -> Check {
             if v.is_finite() && v > 0.0 && v <= max {
@@ -467,20 +464,32 @@ impl SceneConfig {
                 fail(name, format!("{name} must be at most {max}, got {v}"))
             }
         };
+        let pos_range = |name: &str, r: Range, max: f64| -> Check {
+            range(name, r)?;
+            pos(name, r[0], max)?;
+            pos(name, r[1], max)
+        };
+        let nonneg_range = |name: &str, r: Range, max: f64| -> Check {
+            range(name, r)?;
+            nonneg(name, r[0], max)?;
+            nonneg(name, r[1], max)
+        };
+        let storeys = |name: &str, s: [u32; 2]| -> Check {
+            if s[0] == 0 || s[0] > s[1] {
+                return fail(name, format!("{name} must be [min, max] with 1 ≤ min ≤ max"));
+            }
+            count(name, s[1], limits::MAX_STOREYS)
+        };
         use limits::*;
 
         pos("duration", self.duration, MAX_DURATION)?;
-        if !(16..=4096).contains(&self.texture_size) {
-            return fail(
-                "texture_size",
-                "texture_size and ground_texture_size must be in 16..=4096".into(),
-            );
-        }
-        if !(16..=4096).contains(&self.ground_texture_size) {
-            return fail(
-                "ground_texture_size",
-                "texture_size and ground_texture_size must be in 16..=4096".into(),
-            );
+        for (n, v) in [
+            ("texture_size", self.texture_size),
+            ("ground_texture_size", self.ground_texture_size),
+        ] {
+            if !(16..=4096).contains(&v) {
+                return fail(n, "texture_size and ground_texture_size must be in 16..=4096".into());
+            }
         }
         let l = &self.lighting;
         range("lighting.sun_elevation_deg", l.sun_elevation_deg)?;
@@ -532,9 +541,7 @@ impl SceneConfig {
             ("actors.sign_height", a.sign_height),
             ("actors.tree_height", a.tree_height),
         ] {
-            range(n, r)?;
-            pos(n, r[0], MAX_ACTOR_SIZE)?;
-            pos(n, r[1], MAX_ACTOR_SIZE)?;
+            pos_range(n, r, MAX_ACTOR_SIZE)?;
         }
         if a.vehicle_styles.is_empty() {
             return fail(
@@ -613,13 +620,7 @@ impl SceneConfig {
                 ),
             );
         }
-        if p.building_storeys[0] == 0 || p.building_storeys[0] > p.building_storeys[1] {
-            return fail(
-                "parking_lot.building_storeys",
-                "parking_lot.building_storeys must be [min, max] with 1 ≤ min ≤ max".into(),
-            );
-        }
-        count("parking_lot.building_storeys", p.building_storeys[1], MAX_STOREYS)?;
+        storeys("parking_lot.building_storeys", p.building_storeys)?;
         for (n, v) in [
             ("parking_lot.pedestrians", p.pedestrians),
             ("parking_lot.cyclists", p.cyclists),
@@ -658,19 +659,9 @@ impl SceneConfig {
         nonneg("street.bike_lane_width", s.bike_lane_width, MAX_WIDTH)?;
         nonneg("street.ego_start_speed", s.ego_start_speed, MAX_SPEED)?;
         fraction("street.parked_density", s.parked_density)?;
-        range("street.vehicle_speed", s.vehicle_speed)?;
-        nonneg("street.vehicle_speed", s.vehicle_speed[0], MAX_SPEED)?;
-        nonneg("street.vehicle_speed", s.vehicle_speed[1], MAX_SPEED)?;
-        range("street.building_gap", s.building_gap)?;
-        nonneg("street.building_gap", s.building_gap[0], MAX_WIDTH)?;
-        nonneg("street.building_gap", s.building_gap[1], MAX_WIDTH)?;
-        if s.building_storeys[0] == 0 || s.building_storeys[0] > s.building_storeys[1] {
-            return fail(
-                "street.building_storeys",
-                "street.building_storeys must be [min, max] with 1 ≤ min ≤ max".into(),
-            );
-        }
-        count("street.building_storeys", s.building_storeys[1], MAX_STOREYS)?;
+        nonneg_range("street.vehicle_speed", s.vehicle_speed, MAX_SPEED)?;
+        nonneg_range("street.building_gap", s.building_gap, MAX_WIDTH)?;
+        storeys("street.building_storeys", s.building_storeys)?;
         if s.length < 60.0 {
             return fail("street.length", "street.length must be at least 60 m".into());
         }
@@ -724,6 +715,9 @@ impl SceneConfig {
         const SIGN: f64 = 250.0;
         const TREE: f64 = 1000.0;
         let cells = |x: f64, y: f64| ((x / 50.0).ceil().max(1.0)) * ((y / 50.0).ceil().max(1.0)) * 2.0;
+        let actor_tris = |vehicles: f64, persons: f64, riders: f64, poles: f64, signs: f64, trees: f64| {
+            vehicles * VEHICLE + persons * PERSON + riders * RIDER_ON_CYCLE + poles * POLE + signs * SIGN + trees * TREE
+        };
         let (instances, triangles, keys, work): (f64, f64, &str, Option<(f64, &str)>) = match self.kind {
             SceneKind::ParkingLot => {
                 let p = &self.parking_lot;
@@ -741,12 +735,7 @@ impl SceneConfig {
                 let (poles, signs, trees) = (p.light_poles as f64, p.signs as f64, p.trees as f64);
                 let instances =
                     12.0 + 2.0 * n + buildings + vehicles + persons + 2.0 * riders + poles + 2.0 * signs + trees;
-                let actor_tris = vehicles * VEHICLE
-                    + persons * PERSON
-                    + riders * RIDER_ON_CYCLE
-                    + poles * POLE
-                    + signs * SIGN
-                    + trees * TREE;
+                let actor_tris = actor_tris(vehicles, persons, riders, poles, signs, trees);
                 let triangles = cells(440.0, 440.0)
                     + cells(x_len, y_len)
                     + 2.0 * n * (bays + 2.0) * 2.0
@@ -785,12 +774,7 @@ impl SceneConfig {
                 let (poles, signs, trees) = (s.light_poles as f64, s.signs as f64 + 2.0 * cross, s.trees as f64);
                 let instances =
                     10.0 + cross + buildings + vehicles + persons + 2.0 * riders + poles + 2.0 * signs + trees;
-                let actor_tris = vehicles * VEHICLE
-                    + persons * PERSON
-                    + riders * RIDER_ON_CYCLE
-                    + poles * POLE
-                    + signs * SIGN
-                    + trees * TREE;
+                let actor_tris = actor_tris(vehicles, persons, riders, poles, signs, trees);
                 let dashed_lines = if n <= 1.0 { 1.0 } else { 2.0 * (n - 1.0) };
                 let dashes = dashed_lines * (len / (s.dash_length + s.dash_gap) + 1.0);
                 let solid = (2.0 + 4.0) * (cells(len, 1.0) + cross);
@@ -825,30 +809,30 @@ impl SceneConfig {
             SceneKind::Street => "street",
         };
         if instances > MAX_INSTANCES as f64 {
-            return Err((
-                key.to_string(),
+            return fail(
+                key,
                 format!(
                     "the scene would have about {instances:.0} instances, more than {MAX_INSTANCES}; reduce {keys}"
                 ),
-            ));
+            );
         }
         if triangles > MAX_TRIANGLES as f64 {
-            return Err((
-                key.to_string(),
+            return fail(
+                key,
                 format!(
                     "the scene would have about {triangles:.0} triangles, more than {MAX_TRIANGLES}; reduce {keys}"
                 ),
-            ));
+            );
         }
         if let Some((work, what)) = work
             && work > MAX_PLACEMENT_WORK
         {
-            return Err((
-                key.to_string(),
+            return fail(
+                key,
                 format!(
                     "placing the scene's objects would take about {work:.1e} steps (at most {MAX_PLACEMENT_WORK:.0e}); reduce {what}"
                 ),
-            ));
+            );
         }
         Ok(())
     }
@@ -974,6 +958,11 @@ pub mod limits {
     pub const MAX_TRIANGLES: u64 = 10_000_000;
     /// Estimated steps of the generators' placement searches.
     pub const MAX_PLACEMENT_WORK: f64 = 1.0e8;
+}
+
+/// A problem of [`SceneConfig::check`]: the dotted key it is about, and what is wrong.
+fn fail<T>(key: &str, message: String) -> std::result::Result<T, (String, String)> {
+    Err((key.to_string(), message))
 }
 
 /// An error's message without the file name in front (the caller names the file itself).

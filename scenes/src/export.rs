@@ -58,6 +58,19 @@ impl Bin {
             target: target.map(Valid),
         })
     }
+
+    /// A vertex attribute: `count` f32 vectors of `type_` from `bytes`, in a view and an accessor.
+    fn vertex_attribute(
+        &mut self,
+        root: &mut json::Root,
+        bytes: &[u8],
+        count: usize,
+        type_: json::accessor::Type,
+        bounds: Option<([f32; 3], [f32; 3])>,
+    ) -> json::Index<json::Accessor> {
+        let view = self.view(root, bytes, Some(json::buffer::Target::ArrayBuffer));
+        accessor(root, view, count, json::accessor::ComponentType::F32, type_, bounds)
+    }
 }
 
 fn accessor(
@@ -264,44 +277,24 @@ pub fn export_glb_bytes(scene: &Scene, t: f64) -> std::result::Result<Vec<u8>, S
                 let [lo, hi] = mesh.bounds().unwrap_or([glam::Vec3::ZERO; 2]);
                 let mut attributes = BTreeMap::new();
                 let n = mesh.positions.len();
-                let pv = bin.view(
+                let pa = bin.vertex_attribute(
                     &mut root,
                     &f32_bytes(&mesh.positions),
-                    Some(json::buffer::Target::ArrayBuffer),
-                );
-                let pa = accessor(
-                    &mut root,
-                    pv,
                     n,
-                    json::accessor::ComponentType::F32,
                     json::accessor::Type::Vec3,
                     Some((lo.into(), hi.into())),
                 );
                 attributes.insert(Valid(json::mesh::Semantic::Positions), pa);
-                let nv = bin.view(
+                let na = bin.vertex_attribute(
                     &mut root,
                     &f32_bytes(&mesh.normals),
-                    Some(json::buffer::Target::ArrayBuffer),
-                );
-                let na = accessor(
-                    &mut root,
-                    nv,
                     n,
-                    json::accessor::ComponentType::F32,
                     json::accessor::Type::Vec3,
                     None,
                 );
                 attributes.insert(Valid(json::mesh::Semantic::Normals), na);
                 let uv_bytes: Vec<u8> = mesh.uvs.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
-                let uvv = bin.view(&mut root, &uv_bytes, Some(json::buffer::Target::ArrayBuffer));
-                let uva = accessor(
-                    &mut root,
-                    uvv,
-                    n,
-                    json::accessor::ComponentType::F32,
-                    json::accessor::Type::Vec2,
-                    None,
-                );
+                let uva = bin.vertex_attribute(&mut root, &uv_bytes, n, json::accessor::Type::Vec2, None);
                 attributes.insert(Valid(json::mesh::Semantic::TexCoords(0)), uva);
                 let idx_bytes: Vec<u8> = mesh.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
                 let iv = bin.view(&mut root, &idx_bytes, Some(json::buffer::Target::ElementArrayBuffer));

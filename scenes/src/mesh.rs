@@ -82,6 +82,18 @@ impl Mesh {
         self.indices.extend_from_slice(&[a, b, c]);
     }
 
+    /// Two triangles per cell of a grid of `rows` × `cols` cells whose (`rows` + 1) × (`cols` + 1)
+    /// vertices are the mesh's, row by row; each cell's corners as [`grid_cell`] orders them.
+    fn push_grid(&mut self, rows: u32, cols: u32) {
+        for r in 0..rows {
+            for s in 0..cols {
+                let [a, b, c, d] = grid_cell(r, s, cols + 1);
+                self.push_triangle(a, b, c);
+                self.push_triangle(a, c, d);
+            }
+        }
+    }
+
     /// A flat quad, corners counter-clockwise seen from the side the normal points to.
     pub fn push_quad(&mut self, p: [Vec3; 4], uv: [Vec2; 4]) {
         let n = newell_normal(&p);
@@ -225,19 +237,8 @@ impl Mesh {
                 m.push_vertex(p, Vec3::Z, Vec2::new(u, v));
             }
         }
-        let w = nx + 1;
-        for j in 0..ny {
-            for i in 0..nx {
-                let a = j * w + i;
-                let b = a + 1;
-                let c = a + w + 1;
-                let d = a + w;
-                // a is the corner at (−x, +y); going to +x then −y is clockwise seen from +z,
-                // so the triangles are (a, d, c) and (a, c, b).
-                m.push_triangle(a, d, c);
-                m.push_triangle(a, c, b);
-            }
-        }
+        // Rows run towards −y and columns towards +x: counter-clockwise seen from +z.
+        m.push_grid(ny, nx);
         m
     }
 
@@ -317,10 +318,7 @@ impl Mesh {
         let pole_bottom = theta1 >= std::f32::consts::PI - 1e-6;
         for r in 0..rings {
             for s in 0..segments {
-                let a = r * w + s;
-                let b = a + w;
-                let c = b + 1;
-                let d = a + 1;
+                let [a, b, c, d] = grid_cell(r, s, w);
                 if !(pole_bottom && r + 1 == rings) {
                     m.push_triangle(a, b, c);
                 }
@@ -406,17 +404,7 @@ impl Mesh {
                 m.push_vertex(p, n, Vec2::new(u, v));
             }
         }
-        let w = sn + 1;
-        for i in 0..sm {
-            for j in 0..sn {
-                let a = i * w + j;
-                let b = a + w;
-                let c = b + 1;
-                let d = a + 1;
-                m.push_triangle(a, b, c);
-                m.push_triangle(a, c, d);
-            }
-        }
+        m.push_grid(sm, sn);
         m
     }
 
@@ -449,6 +437,13 @@ impl Mesh {
         let half = Vec3::new(width * 0.5, depth * 0.5, len * 0.5);
         Mesh::box_between(-half, half, uv).placed(rot, (from + to) * 0.5)
     }
+}
+
+/// The vertex indices of cell (`row`, `col`) of a grid whose rows hold `w` vertices, in order
+/// around the cell: (row, col), (row + 1, col), (row + 1, col + 1), (row, col + 1).
+fn grid_cell(row: u32, col: u32, w: u32) -> [u32; 4] {
+    let a = row * w + col;
+    [a, a + w, a + w + 1, a + 1]
 }
 
 fn newell_normal(p: &[Vec3; 4]) -> Vec3 {

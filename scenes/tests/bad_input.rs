@@ -2,14 +2,10 @@
 
 use std::path::Path;
 
-use svdist_scenes::{
-    ImportOptions, Mesh, Motion, Pose, Scene, SceneConfig, SemanticClass, Texture, export_glb, import_gltf, import_obj,
-    import_scene,
-};
+use svdist_scenes::{ImportOptions, Motion, Pose, SceneConfig, export_glb, import_gltf, import_obj, import_scene};
 
-fn msg<T: std::fmt::Debug>(r: Result<T, svdist_scenes::SceneError>) -> String {
-    r.expect_err("expected an error").to_string()
-}
+mod common;
+use common::{err, one_box};
 
 fn assert_names(m: &str, file: &Path, what: &str) {
     let f = file.file_name().unwrap().to_string_lossy();
@@ -26,9 +22,9 @@ fn missing_file_names_file() {
     for name in ["nothing.glb", "nothing.gltf", "nothing.obj", "nothing.toml"] {
         let p = dir.path().join(name);
         let m = match name {
-            "nothing.obj" => msg(import_obj(&p, &ImportOptions::default())),
-            "nothing.toml" => msg(SceneConfig::from_file(&p)),
-            _ => msg(import_gltf(&p, &ImportOptions::default())),
+            "nothing.obj" => err(import_obj(&p, &ImportOptions::default())),
+            "nothing.toml" => err(SceneConfig::from_file(&p)),
+            _ => err(import_gltf(&p, &ImportOptions::default())),
         };
         assert_names(&m, &p, "cannot read");
     }
@@ -37,21 +33,13 @@ fn missing_file_names_file() {
 #[test]
 fn truncated_glb_names_file() {
     let dir = tempfile::tempdir().unwrap();
-    let mut scene = Scene::empty();
-    scene.add_object(
-        Mesh::cuboid(glam::Vec3::ONE),
-        Texture::checker(8, 2, [255; 4], [0, 0, 0, 255]),
-        [1.0; 4],
-        SemanticClass::Vehicles,
-        Motion::Static(Pose::IDENTITY),
-        "box",
-    );
+    let scene = one_box(Motion::Static(Pose::IDENTITY));
     let p = dir.path().join("cut.glb");
     export_glb(&scene, 0.0, &p).unwrap();
     let bytes = std::fs::read(&p).unwrap();
     for keep in [bytes.len() / 2, 8, 20] {
         std::fs::write(&p, &bytes[..keep]).unwrap();
-        let m = msg(import_scene(&p, &ImportOptions::default()));
+        let m = err(import_scene(&p, &ImportOptions::default()));
         assert_names(&m, &p, "truncated");
     }
 }
@@ -61,7 +49,7 @@ fn obj_index_out_of_range_names_file() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("broken.obj");
     std::fs::write(&p, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
-    let m = msg(import_obj(&p, &ImportOptions::default()));
+    let m = err(import_obj(&p, &ImportOptions::default()));
     assert_names(&m, &p, "out of bounds");
 }
 
@@ -72,7 +60,7 @@ fn undecodable_texture_names_file() {
     std::fs::write(dir.path().join("m.mtl"), "newmtl a\nKd 1 1 1\nmap_Kd junk.png\n").unwrap();
     let p = dir.path().join("tex.obj");
     std::fs::write(&p, "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n").unwrap();
-    let m = msg(import_obj(&p, &ImportOptions::default()));
+    let m = err(import_obj(&p, &ImportOptions::default()));
     assert_names(&m, &dir.path().join("junk.png"), "does not decode");
 
     // The same through glTF.
@@ -82,7 +70,7 @@ fn undecodable_texture_names_file() {
     });
     let g = dir.path().join("img.gltf");
     std::fs::write(&g, json.to_string()).unwrap();
-    let m = msg(import_gltf(&g, &ImportOptions::default()));
+    let m = err(import_gltf(&g, &ImportOptions::default()));
     assert_names(&m, &dir.path().join("junk.png"), "does not decode");
 }
 
@@ -95,7 +83,7 @@ fn unknown_class_in_mapping_names_file() {
         "[assets]\nfiles = [{ path = \"car.glb\", class = \"spaceship\" }]\n",
     )
     .unwrap();
-    let m = msg(SceneConfig::from_file(&p));
+    let m = err(SceneConfig::from_file(&p));
     assert_names(&m, &p, "unknown semantic class `spaceship`");
 
     std::fs::write(
@@ -103,7 +91,7 @@ fn unknown_class_in_mapping_names_file() {
         "[assets]\npatterns = [{ pattern = \"*wheel*\", class = \"wheels\" }]\n",
     )
     .unwrap();
-    let m = msg(SceneConfig::from_file(&p));
+    let m = err(SceneConfig::from_file(&p));
     assert_names(&m, &p, "unknown semantic class `wheels`");
 
     // A class in a glTF node's extras.
@@ -114,7 +102,7 @@ fn unknown_class_in_mapping_names_file() {
         "nodes": [{"name": "ufo", "extras": {"class": "spaceship"}}],
     });
     std::fs::write(&g, json.to_string()).unwrap();
-    let m = msg(import_gltf(&g, &ImportOptions::default()));
+    let m = err(import_gltf(&g, &ImportOptions::default()));
     assert_names(&m, &g, "unknown semantic class `spaceship`");
 }
 
@@ -123,9 +111,9 @@ fn config_with_unknown_key_names_file() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("typo.toml");
     std::fs::write(&p, "kind = \"street\"\n[street]\nlenght = 120.0\n").unwrap();
-    let m = msg(SceneConfig::from_file(&p));
+    let m = err(SceneConfig::from_file(&p));
     assert_names(&m, &p, "unknown field `lenght`");
     std::fs::write(&p, "colour = 3\n").unwrap();
-    let m = msg(SceneConfig::from_file(&p));
+    let m = err(SceneConfig::from_file(&p));
     assert_names(&m, &p, "unknown field `colour`");
 }

@@ -8,52 +8,11 @@ use std::time::{Duration, Instant};
 
 use glam::DVec3;
 use proptest::prelude::*;
+use svdist_camera::fixtures::fuzz::{apply, mutation};
 use svdist_scenes::{
     ImportOptions, ImportedAsset, Mesh, Motion, Pose, Scene, SceneConfig, SceneKind, SemanticClass, Texture,
     export_glb_bytes, import_obj, import_scene,
 };
-
-/// Byte offsets and lengths of the numbers in a JSON, TOML, OBJ or MTL text (outside strings).
-fn numbers(text: &[u8]) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut i = 0;
-    let mut in_string = false;
-    while i < text.len() {
-        let c = text[i];
-        if in_string {
-            if c == b'\\' {
-                i += 1;
-            } else if c == b'"' {
-                in_string = false;
-            }
-            i += 1;
-            continue;
-        }
-        if c == b'"' {
-            in_string = true;
-            i += 1;
-            continue;
-        }
-        if c == b'-' || c.is_ascii_digit() {
-            let start = i;
-            while i < text.len() && matches!(text[i], b'-' | b'+' | b'.' | b'e' | b'E' | b'0'..=b'9') {
-                i += 1;
-            }
-            out.push((start, i - start));
-            continue;
-        }
-        i += 1;
-    }
-    out
-}
-
-#[derive(Debug, Clone)]
-enum Mutation {
-    Flip { at: usize, xor: u8 },
-    Truncate { keep: usize },
-    Splice { from: usize, len: usize, to: usize },
-    Number { which: usize, value: &'static str },
-}
 
 const ODD_NUMBERS: [&str; 16] = [
     "NaN",
@@ -73,47 +32,6 @@ const ODD_NUMBERS: [&str; 16] = [
     "4294967296",
     "100000000",
 ];
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    prop_oneof![
-        (any::<usize>(), 1u8..=255).prop_map(|(at, xor)| Mutation::Flip { at, xor }),
-        any::<usize>().prop_map(|keep| Mutation::Truncate { keep }),
-        (any::<usize>(), 0usize..64, any::<usize>()).prop_map(|(from, len, to)| Mutation::Splice { from, len, to }),
-        (any::<usize>(), prop::sample::select(ODD_NUMBERS.to_vec()))
-            .prop_map(|(which, value)| Mutation::Number { which, value }),
-    ]
-}
-
-fn apply(text: &[u8], mutations: &[Mutation]) -> Vec<u8> {
-    let mut t = text.to_vec();
-    for m in mutations {
-        if t.is_empty() {
-            break;
-        }
-        match *m {
-            Mutation::Flip { at, xor } => {
-                let n = t.len();
-                t[at % n] ^= xor;
-            }
-            Mutation::Truncate { keep } => t.truncate(keep % (t.len() + 1)),
-            Mutation::Splice { from, len, to } => {
-                let from = from % t.len();
-                let piece: Vec<u8> = t[from..(from + len).min(t.len())].to_vec();
-                let to = to % (t.len() + 1);
-                t.splice(to..to, piece);
-            }
-            Mutation::Number { which, value } => {
-                let nums = numbers(&t);
-                if nums.is_empty() {
-                    continue;
-                }
-                let (start, len) = nums[which % nums.len()];
-                t.splice(start..start + len, value.bytes());
-            }
-        }
-    }
-    t
-}
 
 /// A small scene exported by svdist itself: two boxes, one moving, textured.
 fn exported_glb() -> Vec<u8> {
@@ -220,7 +138,7 @@ proptest! {
 
     #[test]
     fn mutated_gltf_never_panics_and_accepted_is_valid(
-        mutations in prop::collection::vec(mutation(), 1..4),
+        mutations in prop::collection::vec(mutation(&ODD_NUMBERS), 1..4),
         binary in any::<bool>(),
     ) {
         let glb = exported_glb();
@@ -241,8 +159,8 @@ proptest! {
 
     #[test]
     fn mutated_obj_and_mtl_never_panic_and_accepted_is_valid(
-        obj_mutations in prop::collection::vec(mutation(), 0..3),
-        mtl_mutations in prop::collection::vec(mutation(), 0..3),
+        obj_mutations in prop::collection::vec(mutation(&ODD_NUMBERS), 0..3),
+        mtl_mutations in prop::collection::vec(mutation(&ODD_NUMBERS), 0..3),
     ) {
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("paint.mtl"), apply(MTL.as_bytes(), &mtl_mutations)).unwrap();
@@ -260,7 +178,7 @@ proptest! {
 
     #[test]
     fn mutated_scene_config_never_panics_and_accepted_is_valid(
-        mutations in prop::collection::vec(mutation(), 1..3),
+        mutations in prop::collection::vec(mutation(&ODD_NUMBERS), 1..3),
         street in any::<bool>(),
     ) {
         let base = if street {

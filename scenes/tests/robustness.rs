@@ -8,13 +8,12 @@ use std::time::{Duration, Instant};
 
 use glam::DVec3;
 use svdist_scenes::{
-    ImportOptions, Mesh, Motion, Pose, Scene, SceneConfig, SceneKind, SemanticClass, Texture, export_glb,
-    export_glb_bytes, import_gltf, import_obj, import_scene,
+    ImportOptions, Motion, Pose, Scene, SceneConfig, SceneKind, export_glb, export_glb_bytes, import_gltf, import_obj,
+    import_scene,
 };
 
-fn err<T: std::fmt::Debug>(r: Result<T, svdist_scenes::SceneError>) -> String {
-    r.expect_err("expected an error").to_string()
-}
+mod common;
+use common::{err, one_box};
 
 fn assert_has(m: &str, parts: &[&str]) {
     for p in parts {
@@ -24,20 +23,11 @@ fn assert_has(m: &str, parts: &[&str]) {
 
 /// A one-box scene whose box drives at 10 m/s along x.
 fn moving_box() -> Scene {
-    let mut scene = Scene::empty();
-    scene.add_object(
-        Mesh::cuboid(glam::Vec3::ONE),
-        Texture::checker(8, 2, [255; 4], [0, 0, 0, 255]),
-        [1.0; 4],
-        SemanticClass::Vehicles,
-        Motion::ConstantVelocity {
-            start: Pose::IDENTITY,
-            velocity: DVec3::new(10.0, 0.0, 0.0),
-            yaw_rate: 0.0,
-        },
-        "box",
-    );
-    scene
+    one_box(Motion::ConstantVelocity {
+        start: Pose::IDENTITY,
+        velocity: DVec3::new(10.0, 0.0, 0.0),
+        yaw_rate: 0.0,
+    })
 }
 
 #[test]

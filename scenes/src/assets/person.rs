@@ -22,6 +22,24 @@ struct Skeleton {
     head: Vec3,
 }
 
+impl Skeleton {
+    /// The trunk placed and the toes pointing +x; each pose then sets the limb joints.
+    fn trunk(pelvis: Vec3, chest: Vec3, head: Vec3) -> Skeleton {
+        Skeleton {
+            hips: [Vec3::ZERO; 2],
+            knees: [Vec3::ZERO; 2],
+            ankles: [Vec3::ZERO; 2],
+            toes_dir: [Vec3::X; 2],
+            shoulders: [Vec3::ZERO; 2],
+            elbows: [Vec3::ZERO; 2],
+            wrists: [Vec3::ZERO; 2],
+            pelvis,
+            chest,
+            head,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PersonPose {
     Standing,
@@ -66,18 +84,11 @@ pub fn person(height: f32, pose: PersonPose, helmet: bool) -> Mesh {
                 _ => 0.0,
             };
             let hip_z = 0.53 * h;
-            let mut s = Skeleton {
-                hips: [Vec3::ZERO; 2],
-                knees: [Vec3::ZERO; 2],
-                ankles: [Vec3::ZERO; 2],
-                toes_dir: [Vec3::X; 2],
-                shoulders: [Vec3::ZERO; 2],
-                elbows: [Vec3::ZERO; 2],
-                wrists: [Vec3::ZERO; 2],
-                pelvis: Vec3::new(0.0, 0.0, hip_z),
-                chest: Vec3::new(0.01 * h, 0.0, 0.70 * h),
-                head: Vec3::new(0.015 * h, 0.0, 0.935 * h),
-            };
+            let mut s = Skeleton::trunk(
+                Vec3::new(0.0, 0.0, hip_z),
+                Vec3::new(0.01 * h, 0.0, 0.70 * h),
+                Vec3::new(0.015 * h, 0.0, 0.935 * h),
+            );
             for (k, side) in [1.0f32, -1.0].into_iter().enumerate() {
                 let a = swing * side;
                 let hip = Vec3::new(0.0, side * hip_w, hip_z);
@@ -108,18 +119,7 @@ pub fn person(height: f32, pose: PersonPose, helmet: bool) -> Mesh {
             let dir = Vec3::new(lean.sin(), 0.0, lean.cos());
             let chest = pelvis + dir * (torso * 0.6);
             let neck = pelvis + dir * torso;
-            let mut s = Skeleton {
-                hips: [Vec3::ZERO; 2],
-                knees: [Vec3::ZERO; 2],
-                ankles: [Vec3::ZERO; 2],
-                toes_dir: [Vec3::X; 2],
-                shoulders: [Vec3::ZERO; 2],
-                elbows: [Vec3::ZERO; 2],
-                wrists: [Vec3::ZERO; 2],
-                pelvis,
-                chest,
-                head: neck + dir * (0.1 * h),
-            };
+            let mut s = Skeleton::trunk(pelvis, chest, neck + dir * (0.1 * h));
             for (k, side) in [1.0f32, -1.0].into_iter().enumerate() {
                 let hip = pelvis + Vec3::new(0.0, side * hip_w, 0.0);
                 let foot = feet[k] + Vec3::new(0.0, 0.0, 0.04 * h);

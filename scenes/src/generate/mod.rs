@@ -170,24 +170,27 @@ impl<'a> Builder<'a> {
         Ok(self.scene.add_instance(class, mesh, material, motion, name))
     }
 
+    /// [`Builder::add`] for what stays where it is, named after `kind`.
+    fn add_static(&mut self, class: SemanticClass, mesh: Mesh, material: usize, kind: &'static str) -> Result<()> {
+        let name = self.name(kind);
+        self.add(class, mesh, material, Motion::Static(Pose::IDENTITY), name)?;
+        Ok(())
+    }
+
     // ---------------------------------------------------------------- ground and markings
 
     /// The ground under everything (void): grass out to the horizon.
     pub fn terrain(&mut self, centre: Vec2, half: f32) -> Result<()> {
         let mat = self.material(Pattern::Grass, true, [1.0; 4]);
         let mesh = assets::ground_rect(centre - half, centre + half, -TERRAIN_DEPTH, 4.0);
-        let name = self.name("terrain");
-        self.add(SemanticClass::Void, mesh, mat, Motion::Static(Pose::IDENTITY), name)?;
-        Ok(())
+        self.add_static(SemanticClass::Void, mesh, mat, "terrain")
     }
 
     pub fn asphalt(&mut self, min: Vec2, max: Vec2) -> Result<()> {
         let variant = self.rng.index(textures::ASPHALT_VARIANTS as usize) as u32;
         let mat = self.material(Pattern::Asphalt { variant }, true, [1.0; 4]);
         let mesh = assets::ground_rect(min, max, 0.0, 5.0);
-        let name = self.name("road");
-        self.add(SemanticClass::Road, mesh, mat, Motion::Static(Pose::IDENTITY), name)?;
-        Ok(())
+        self.add_static(SemanticClass::Road, mesh, mat, "road")
     }
 
     /// Painted markings: axis-aligned rectangles (min, max) merged into one instance.
@@ -200,24 +203,14 @@ impl<'a> Builder<'a> {
             mesh.append(&assets::ground_rect(*a, *b, z + PAINT_OFFSET, 2.0));
         }
         let mat = self.material(Pattern::LanePaint { yellow }, true, [1.0; 4]);
-        let name = self.name("lanemarks");
-        self.add(
-            SemanticClass::Lanemarks,
-            mesh,
-            mat,
-            Motion::Static(Pose::IDENTITY),
-            name,
-        )?;
-        Ok(())
+        self.add_static(SemanticClass::Lanemarks, mesh, mat, "lanemarks")
     }
 
     /// A straight kerb: a box from `a` to `b` (ground-plane corners), class curb.
     pub fn kerb(&mut self, min: Vec2, max: Vec2, height: f32) -> Result<()> {
         let mat = self.material(Pattern::Kerb, true, [1.0; 4]);
         let mesh = assets::tiled_box(min.extend(0.0), max.extend(height), [1.0, 0.5]);
-        let name = self.name("curb");
-        self.add(SemanticClass::Curb, mesh, mat, Motion::Static(Pose::IDENTITY), name)?;
-        Ok(())
+        self.add_static(SemanticClass::Curb, mesh, mat, "curb")
     }
 
     /// A raised sidewalk slab (void).
@@ -225,9 +218,7 @@ impl<'a> Builder<'a> {
         let variant = self.rng.index(textures::PAVING_VARIANTS as usize) as u32;
         let mat = self.material(Pattern::Paving { variant }, true, [1.0; 4]);
         let mesh = assets::tiled_box(min.extend(0.0), max.extend(height), [2.0, 2.0]);
-        let name = self.name("sidewalk");
-        self.add(SemanticClass::Void, mesh, mat, Motion::Static(Pose::IDENTITY), name)?;
-        Ok(())
+        self.add_static(SemanticClass::Void, mesh, mat, "sidewalk")
     }
 
     // ---------------------------------------------------------------- static surroundings
@@ -247,9 +238,7 @@ impl<'a> Builder<'a> {
     pub fn hedge(&mut self, min: Vec2, max: Vec2, height: f32) -> Result<()> {
         let mat = self.material(Pattern::Hedge, false, [1.0; 4]);
         let mesh = assets::tiled_box(min.extend(0.0), max.extend(height), [1.5, 1.5]);
-        let name = self.name("hedge");
-        self.add(SemanticClass::Void, mesh, mat, Motion::Static(Pose::IDENTITY), name)?;
-        Ok(())
+        self.add_static(SemanticClass::Void, mesh, mat, "hedge")
     }
 
     pub fn tree(&mut self, at: DVec3) -> Result<()> {

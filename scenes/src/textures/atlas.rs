@@ -183,17 +183,22 @@ pub(super) fn sign_atlas(c: &mut Canvas) {
     let blue: Rgb = [0.0, 0.07, 0.4];
     let back = |p: Px| grey(0.3 * (0.9 + 0.2 * grain(p)));
     let r_of = |p: Px| ((p.lu - 0.5).powi(2) + (p.lv - 0.5).powi(2)).sqrt() * 2.0;
-    c.fill_cell(SPEED_LIMIT, |p| {
-        let r = r_of(p);
-        if r > 1.0 {
+    // The layout of the speed-limit and warning signs: the back outside, then a red rim around a
+    // white face with a dark legend in the cell rectangle `[x0, y0, cw, ch]`.
+    let rimmed = |p: Px, outside: bool, rim: bool, legend: &str, [x0, y0, cw, ch]: [f32; 4]| {
+        if outside {
             back(p)
-        } else if r > 0.78 {
+        } else if rim {
             red
-        } else if text_mask("30", 0.26, 0.3, 0.2, 0.4, p.lu, p.lv) {
+        } else if text_mask(legend, x0, y0, cw, ch, p.lu, p.lv) {
             grey(0.01)
         } else {
             white
         }
+    };
+    c.fill_cell(SPEED_LIMIT, |p| {
+        let r = r_of(p);
+        rimmed(p, r > 1.0, r > 0.78, "30", [0.26, 0.3, 0.2, 0.4])
     });
     c.fill_cell(NO_ENTRY, |p| {
         let r = r_of(p);
@@ -210,15 +215,8 @@ pub(super) fn sign_atlas(c: &mut Canvas) {
         let h = (p.lv - 0.05) / 0.87;
         let half = 0.47 * h;
         let d = half - (p.lu - 0.5).abs();
-        if !(0.0..=1.0).contains(&h) || d < 0.0 {
-            back(p)
-        } else if d < 0.1 || h > 0.88 {
-            red
-        } else if text_mask("!", 0.44, 0.42, 0.12, 0.4, p.lu, p.lv) {
-            grey(0.01)
-        } else {
-            white
-        }
+        let outside = !(0.0..=1.0).contains(&h) || d < 0.0;
+        rimmed(p, outside, d < 0.1 || h > 0.88, "!", [0.44, 0.42, 0.12, 0.4])
     });
     c.fill_cell(PARKING, |p| {
         let edge = p.lu < 0.06 || p.lu > 0.94 || p.lv < 0.06 || p.lv > 0.94;
