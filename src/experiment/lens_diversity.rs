@@ -548,7 +548,9 @@ fn report(s: &DiversitySettings, results: &[RunResult], seconds: f64) -> String 
         for &n in &s.lenses {
             md.push_str(&format!("| {} |", lens_label(n)));
             for &input in &s.inputs {
-                let v = by_seed(results, n, input, k, None, |m| m.abs_rel).into_values().collect::<Vec<_>>();
+                let v = by_seed(results, n, input, k, None, |m| m.abs_rel)
+                    .into_values()
+                    .collect::<Vec<_>>();
                 md.push_str(&format!(" {} |", mean_interval(&v).display(3)));
             }
             if none_in {
@@ -573,7 +575,12 @@ fn report(s: &DiversitySettings, results: &[RunResult], seconds: f64) -> String 
                 for (_, metric) in METRICS {
                     md.push_str(&format!(
                         " {} |",
-                        mean_interval(&by_seed(results, n, input, k, None, metric).into_values().collect::<Vec<_>>()).display(3)
+                        mean_interval(
+                            &by_seed(results, n, input, k, None, metric)
+                                .into_values()
+                                .collect::<Vec<_>>()
+                        )
+                        .display(3)
                     ));
                 }
                 md.push('\n');
@@ -592,7 +599,9 @@ fn report(s: &DiversitySettings, results: &[RunResult], seconds: f64) -> String 
             for &input in &s.inputs {
                 md.push_str(&format!("| {set} | {} | {input} |", lens_label(n)));
                 for cam in CameraName::ALL {
-                    let v = by_seed(results, n, input, k, Some(cam.as_str()), |m| m.abs_rel).into_values().collect::<Vec<_>>();
+                    let v = by_seed(results, n, input, k, Some(cam.as_str()), |m| m.abs_rel)
+                        .into_values()
+                        .collect::<Vec<_>>();
                     md.push_str(&format!(" {} |", mean_interval(&v).display(3)));
                 }
                 md.push('\n');
@@ -605,7 +614,9 @@ fn report(s: &DiversitySettings, results: &[RunResult], seconds: f64) -> String 
     for (k, (set, _)) in TEST_SETS.iter().enumerate() {
         for &n in &s.lenses {
             for &input in &s.inputs {
-                let v: Vec<String> = by_seed(results, n, input, k, None, |m| m.abs_rel).into_values().collect::<Vec<_>>()
+                let v: Vec<String> = by_seed(results, n, input, k, None, |m| m.abs_rel)
+                    .into_values()
+                    .collect::<Vec<_>>()
                     .iter()
                     .map(|x| format!("{x:.4}"))
                     .collect();
@@ -636,7 +647,11 @@ fn chart(s: &DiversitySettings, results: &[RunResult], path: &Path) -> Result<()
                         .lenses
                         .iter()
                         .map(|&n| {
-                            let i = mean_interval(&by_seed(results, n, input, k, None, |m| m.abs_rel).into_values().collect::<Vec<_>>());
+                            let i = mean_interval(
+                                &by_seed(results, n, input, k, None, |m| m.abs_rel)
+                                    .into_values()
+                                    .collect::<Vec<_>>(),
+                            );
                             (x(n), i.mean, i.half_width)
                         })
                         .collect(),
