@@ -37,7 +37,7 @@ use crate::codec;
 use crate::error::{DatasetError, Result};
 use crate::fs;
 use crate::layout::{FileKind, Layout};
-use crate::reader::Dataset;
+use crate::reader::{Dataset, check_size};
 
 /// A point is visible at t′ where the rendered distance there is within this fraction of its
 /// distance ‖X′‖ …
@@ -460,28 +460,19 @@ impl Dataset {
         let optical = |kind: FileKind| -> Result<OpticalFlow> {
             let p = self.layout.path(kind, entry.frame, entry.camera);
             let bytes = fs::read(&p)?;
-            sized(&p, codec::png_header(&bytes, &p).map(|(w, h, _)| (w, h))?, size)?;
+            let (w, h, _) = codec::png_header(&bytes, &p)?;
+            check_size(&p, (w, h), size, "the dataset's images are")?;
             decode_kitti_flow_png(&bytes, &p)
         };
         let p = self.layout.path(FileKind::SceneFlowForward, entry.frame, entry.camera);
         let bytes = fs::read(&p)?;
-        sized(&p, codec::exr_size(&bytes, &p)?, size)?;
+        check_size(&p, codec::exr_size(&bytes, &p)?, size, "the dataset's images are")?;
         Ok(Some(MotionSample {
             backward: optical(FileKind::FlowBackward)?,
             forward: optical(FileKind::FlowForward)?,
             scene_flow: decode_scene_flow_exr(&bytes, &p)?,
         }))
     }
-}
-
-fn sized(path: &Path, got: (u32, u32), want: (u32, u32)) -> Result<()> {
-    if got != want {
-        return Err(DatasetError::corrupt(
-            path,
-            format!("is {}×{}, the dataset's images are {}×{}", got.0, got.1, want.0, want.1),
-        ));
-    }
-    Ok(())
 }
 
 /// `svdist inspect`'s checks of one image's motion files: present, decodable, of the image's

@@ -68,53 +68,25 @@ impl Parser<'_> {
         match self.peek() {
             None => Err(self.err("unexpected end")),
             Some(b'{') => {
-                self.i += 1;
                 let mut map = Map::new();
-                self.ws();
-                if self.peek() == Some(b'}') {
-                    self.i += 1;
-                    return Ok(Value::Object(map));
-                }
-                loop {
-                    self.ws();
-                    let key = self.string()?;
-                    self.ws();
-                    self.expect(b':')?;
-                    self.ws();
-                    let v = self.value(depth + 1)?;
+                self.items(b'}', |p| {
+                    let key = p.string()?;
+                    p.ws();
+                    p.expect(b':')?;
+                    p.ws();
+                    let v = p.value(depth + 1)?;
                     map.insert(key, v);
-                    self.ws();
-                    match self.peek() {
-                        Some(b',') => self.i += 1,
-                        Some(b'}') => {
-                            self.i += 1;
-                            return Ok(Value::Object(map));
-                        }
-                        _ => return Err(self.err("expected `,` or `}`")),
-                    }
-                }
+                    Ok(())
+                })?;
+                Ok(Value::Object(map))
             }
             Some(b'[') => {
-                self.i += 1;
                 let mut list = Vec::new();
-                self.ws();
-                if self.peek() == Some(b']') {
-                    self.i += 1;
-                    return Ok(Value::Array(list));
-                }
-                loop {
-                    self.ws();
-                    list.push(self.value(depth + 1)?);
-                    self.ws();
-                    match self.peek() {
-                        Some(b',') => self.i += 1,
-                        Some(b']') => {
-                            self.i += 1;
-                            return Ok(Value::Array(list));
-                        }
-                        _ => return Err(self.err("expected `,` or `]`")),
-                    }
-                }
+                self.items(b']', |p| {
+                    list.push(p.value(depth + 1)?);
+                    Ok(())
+                })?;
+                Ok(Value::Array(list))
             }
             Some(b'"') => self.string().map(Value::String),
             Some(b't') => self.literal(b"true", Value::Bool(true)),
@@ -122,6 +94,29 @@ impl Parser<'_> {
             Some(b'n') => self.literal(b"null", Value::Null),
             Some(b'-' | b'0'..=b'9') => self.number(),
             Some(_) => Err(self.err("expected a value")),
+        }
+    }
+
+    /// An object's or array's items, from its opening bracket to `close`, each read by `item`.
+    fn items(&mut self, close: u8, mut item: impl FnMut(&mut Self) -> Result<(), String>) -> Result<(), String> {
+        self.i += 1;
+        self.ws();
+        if self.peek() == Some(close) {
+            self.i += 1;
+            return Ok(());
+        }
+        loop {
+            self.ws();
+            item(self)?;
+            self.ws();
+            match self.peek() {
+                Some(b',') => self.i += 1,
+                Some(c) if c == close => {
+                    self.i += 1;
+                    return Ok(());
+                }
+                _ => return Err(self.err(&format!("expected `,` or `{}`", close as char))),
+            }
         }
     }
 

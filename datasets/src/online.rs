@@ -348,7 +348,7 @@ impl Worker {
                 camera: &calibration.camera,
                 camera_to_world: scene.ego.trajectory.pose_at(t) * extrinsic,
             };
-            let frame = renderer.render(gpu, scene, t, &[view])?.remove(0);
+            let frame = renderer.render_one(gpu, scene, t, view)?;
             let what = format!("a training image of scene {} at t = {t} s", d.scene);
             crate::render::refuse_blank(&frame, &renderer.adapter(), what)?;
             Ok::<_, DatasetError>(frame)

@@ -349,9 +349,9 @@ impl Dataset {
                 let p = self.path(FileKind::Distance, frame, cam);
                 let bytes = fs::read(&p)?;
                 // The header first: a file that declares another size is not decoded.
-                check_size(&p, codec::exr_size(&bytes, &p)?, size)?;
+                check_size(&p, codec::exr_size(&bytes, &p)?, size, CALIBRATED)?;
                 let d = codec::decode_distance_exr(&bytes, &p)?;
-                check_size(&p, (d.width, d.height), size)?;
+                check_size(&p, (d.width, d.height), size, CALIBRATED)?;
                 let n = size.0 as usize * size.1 as usize;
                 if d.distance.len() != n || d.valid.len() != n {
                     return Err(DatasetError::corrupt(
@@ -486,17 +486,21 @@ pub fn neighbour_motion(here: &VehicleData, n: &VehicleData, extrinsic: Pose) ->
 fn decode_png_sized(path: &Path, size: (u32, u32)) -> Result<image::DynamicImage> {
     let bytes = fs::read(path)?;
     let (w, h, _) = codec::png_header(&bytes, path)?;
-    check_size(path, (w, h), size)?;
+    check_size(path, (w, h), size, CALIBRATED)?;
     let img = codec::decode_png(&bytes, path)?;
-    check_size(path, (img.width(), img.height()), size)?;
+    check_size(path, (img.width(), img.height()), size, CALIBRATED)?;
     Ok(img)
 }
 
-fn check_size(path: &Path, got: (u32, u32), want: (u32, u32)) -> Result<()> {
+/// The reader takes an image's size from its calibration.
+const CALIBRATED: &str = "its calibration says";
+
+/// Refuses a file whose size is not `want`; `source` says where `want` comes from.
+pub(crate) fn check_size(path: &Path, got: (u32, u32), want: (u32, u32), source: &str) -> Result<()> {
     if got != want {
         return Err(DatasetError::corrupt(
             path,
-            format!("is {}×{}, its calibration says {}×{}", got.0, got.1, want.0, want.1),
+            format!("is {}×{}, {source} {}×{}", got.0, got.1, want.0, want.1),
         ));
     }
     Ok(())

@@ -42,14 +42,9 @@ pub fn vehicle_at(scene: &Scene, t: f64) -> VehicleData {
 pub fn render_calibration(renderer: &mut Renderer, scene: &Scene, t: f64, calibration: &Calibration) -> Result<Frame> {
     let gpu = renderer.upload(scene)?;
     let camera_to_world = scene.ego.trajectory.pose_at(t) * calibration.extrinsic.pose();
-    let mut frames = renderer.render(
-        &gpu,
-        scene,
-        t,
-        &[View {
-            camera: &calibration.camera,
-            camera_to_world,
-        }],
-    )?;
-    Ok(frames.remove(0))
+    let view = View {
+        camera: &calibration.camera,
+        camera_to_world,
+    };
+    Ok(renderer.render_one(&gpu, scene, t, view)?)
 }

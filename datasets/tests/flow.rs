@@ -37,14 +37,6 @@ fn renderer() -> Renderer {
     .expect("a Vulkan adapter (lavapipe on CPU machines)")
 }
 
-fn solid(rgba: [u8; 4]) -> Texture {
-    Texture {
-        width: 1,
-        height: 1,
-        rgba8: rgba.to_vec(),
-    }
-}
-
 fn lenses() -> Vec<(&'static str, Camera)> {
     let (w, h) = (320, 242);
     let kb = KannalaBrandt {
@@ -79,17 +71,11 @@ fn pose_looking(position: DVec3, yaw_deg: f64, pitch_down_deg: f64, roll_deg: f6
 }
 
 fn render(r: &mut Renderer, gpu: &GpuScene, scene: &Scene, camera: &Camera, pose: Pose, t: f64) -> Frame {
-    r.render(
-        gpu,
-        scene,
-        t,
-        &[View {
-            camera,
-            camera_to_world: pose,
-        }],
-    )
-    .unwrap()
-    .remove(0)
+    let view = View {
+        camera,
+        camera_to_world: pose,
+    };
+    r.render_one(gpu, scene, t, view).unwrap()
 }
 
 fn pixel(i: usize, w: u32) -> DVec2 {
@@ -109,7 +95,7 @@ fn a_camera_moving_past_a_plane_has_the_analytic_flow() {
     let mut scene = Scene::empty();
     scene.add_object(
         Mesh::plane_subdivided(400.0, 400.0, 40, 40),
-        solid([128, 128, 128, 255]),
+        Texture::solid([128, 128, 128, 255]),
         [1.0; 4],
         SemanticClass::Road,
         Motion::Static(Pose::IDENTITY),
@@ -207,7 +193,7 @@ fn a_moving_box_has_its_analytic_flow_and_hidden_points_are_invalid() {
     // A 40 m × 12 m wall at x = 12 facing the camera.
     scene.add_object(
         Mesh::plane(12.0, 40.0),
-        solid([150, 140, 130, 255]),
+        Texture::solid([150, 140, 130, 255]),
         [1.0; 4],
         SemanticClass::Void,
         Motion::Static(Pose::new(
@@ -219,7 +205,7 @@ fn a_moving_box_has_its_analytic_flow_and_hidden_points_are_invalid() {
     let velocity = DVec3::new(0.3, 1.6, 0.0);
     let box_index = scene.add_object(
         Mesh::cuboid(Vec3::splat(1.2)),
-        solid([200, 40, 40, 255]),
+        Texture::solid([200, 40, 40, 255]),
         [1.0; 4],
         SemanticClass::Vehicles,
         Motion::ConstantVelocity {

@@ -183,15 +183,26 @@ impl Work {
         self.dir.path()
     }
 
-    /// Writes `bytes` to `rel`, runs inspect and the reader, restores the file.
+    /// Writes `bytes` to `rel`, runs inspect and the reader, restores the file, and checks the
+    /// properties every mutated dataset must have.
     fn with(&self, rel: &Path, bytes: &[u8]) -> Result<Outcome, TestCaseError> {
         let path = self.root().join(rel);
         std::fs::write(&path, bytes).unwrap();
         let image = rel.file_stem().and_then(|s| s.to_str()).and_then(parse_image_name);
         let outcome = run(self.root(), image);
         std::fs::write(&path, &synthetic::files()[rel]).unwrap();
-        outcome.map_err(|e| TestCaseError::fail(format!("{}: {e}", rel.display())))
+        let outcome = outcome.map_err(|e| TestCaseError::fail(format!("{}: {e}", rel.display())))?;
+        check_agreement(self.root(), &outcome)?;
+        Ok(outcome)
     }
+}
+
+/// The test's own working copy, made at its first case and kept for the rest.
+macro_rules! work {
+    ($name:literal) => {{
+        static WORK: std::sync::OnceLock<Work> = std::sync::OnceLock::new();
+        WORK.get_or_init(|| Work::new($name))
+    }};
 }
 
 // ---- Mutations ----
@@ -415,12 +426,10 @@ proptest! {
 
     #[test]
     fn mutated_manifests(e in edit(MANIFEST_FIELDS)) {
-        static WORK: std::sync::OnceLock<Work> = std::sync::OnceLock::new();
-        let work = WORK.get_or_init(|| Work::new("prop-manifest"));
+        let work = work!("prop-manifest");
         let rel = Path::new("manifest.json");
         let bytes = e.apply(&synthetic::files()[rel]);
         let o = work.with(rel, &bytes)?;
-        check_agreement(work.root(), &o)?;
         if !o.manifest_read {
             let m = work.root().join(rel).display().to_string();
             prop_assert!(o.problems.len() == 1 && o.problems[0].starts_with(&m), "{:?}", o.problems);
@@ -432,12 +441,10 @@ proptest! {
         file in prop::sample::select(files_under("vehicle_data")),
         e in edit(VEHICLE_FIELDS),
     ) {
-        static WORK: std::sync::OnceLock<Work> = std::sync::OnceLock::new();
-        let work = WORK.get_or_init(|| Work::new("prop-vehicle"));
+        let work = work!("prop-vehicle");
         let original = &synthetic::files()[&file];
         let bytes = e.apply(original);
         let o = work.with(&file, &bytes)?;
-        check_agreement(work.root(), &o)?;
         // Every edit is caught: the file must be the generator's, byte for byte.
         prop_assert_eq!(named(&o, &work.root().join(&file)), &bytes != original, "{:?}", o.problems);
     }
@@ -447,12 +454,10 @@ proptest! {
         file in prop::sample::select(files_under("calibration_data")),
         e in edit(CALIBRATION_FIELDS),
     ) {
-        static WORK: std::sync::OnceLock<Work> = std::sync::OnceLock::new();
-        let work = WORK.get_or_init(|| Work::new("prop-calibration"));
+        let work = work!("prop-calibration");
         let original = &synthetic::files()[&file];
         let bytes = e.apply(original);
         let o = work.with(&file, &bytes)?;
-        check_agreement(work.root(), &o)?;
         if bytes.as_slice() != original.as_slice() && matches!(e, Edit::Bytes(ref b) if b.is_structural()) {
             prop_assert!(named(&o, &work.root().join(&file)), "{:?}", o.problems);
         }
@@ -467,12 +472,10 @@ proptest! {
         ),
         e in image_edit(),
     ) {
-        static WORK: std::sync::OnceLock<Work> = std::sync::OnceLock::new();
-        let work = WORK.get_or_init(|| Work::new("prop-images"));
+        let work = work!("prop-images");
         let original = &synthetic::files()[&file];
         let bytes = e.apply(&file, original);
         let o = work.with(&file, &bytes)?;
-        check_agreement(work.root(), &o)?;
         let exr = file.extension().is_some_and(|x| x == "exr");
         if bytes.as_slice() != original.as_slice() && e.must_be_caught(exr) {
             prop_assert!(named(&o, &work.root().join(&file)), "{:?}", o.problems);

@@ -62,15 +62,8 @@ fn rgb_labels_have_woodscapes_on_disk_colours() {
 /// B, so the luminance channel `Y`, here the only channel, 32-bit float.
 fn read_like_opencv(bytes: &[u8]) -> (u32, u32, Vec<f32>) {
     use exr::prelude::*;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_buffered(std::io::Cursor::new(bytes))
-        .unwrap();
-    let layer = image.layer_data;
+    // Decoded as the reader decodes it; what OpenCV then picks from it is checked below.
+    let layer = codec::read_exr_layer(bytes, Path::new("x")).unwrap();
     let names: Vec<String> = layer.channel_data.list.iter().map(|c| c.name.to_string()).collect();
     assert_eq!(names, ["Y"], "one luminance channel, which OpenCV's imread reads");
     let y = &layer.channel_data.list[0];
@@ -146,20 +139,12 @@ fn distance_exr_has_the_channel_opencv_reads_bit_exactly() {
     assert!(d.valid.iter().zip(&y).all(|(&v, &x)| v == (x != 0.0)));
 }
 
-fn solid(rgba: [u8; 4]) -> Texture {
-    Texture {
-        width: 1,
-        height: 1,
-        rgba8: rgba.to_vec(),
-    }
-}
-
 /// A road, a parked car and a car driving past, seen by one fisheye camera.
 fn two_cars() -> (Scene, u16, u16) {
     let mut scene = Scene::empty();
     scene.add_object(
         Mesh::plane(80.0, 80.0),
-        solid([90, 90, 90, 255]),
+        Texture::solid([90, 90, 90, 255]),
         [1.0; 4],
         SemanticClass::Road,
         Motion::Static(Pose::IDENTITY),
@@ -167,7 +152,7 @@ fn two_cars() -> (Scene, u16, u16) {
     );
     let parked = scene.add_object(
         Mesh::cuboid(Vec3::new(4.2, 1.8, 1.5)),
-        solid([200, 40, 40, 255]),
+        Texture::solid([200, 40, 40, 255]),
         [1.0; 4],
         SemanticClass::Vehicles,
         Motion::Static(Pose::new(DQuat::from_rotation_z(0.3), DVec3::new(9.0, -3.0, 0.75))),
@@ -175,7 +160,7 @@ fn two_cars() -> (Scene, u16, u16) {
     );
     let driving = scene.add_object(
         Mesh::cuboid(Vec3::new(4.2, 1.8, 1.5)),
-        solid([40, 40, 200, 255]),
+        Texture::solid([40, 40, 200, 255]),
         [1.0; 4],
         SemanticClass::Vehicles,
         Motion::ConstantVelocity {
@@ -210,7 +195,7 @@ fn render(scene: &Scene, t: f64) -> svdist_renderer::Frame {
         camera: &camera,
         camera_to_world: Pose::new(rotation, DVec3::new(0.0, 0.0, 1.0)),
     };
-    r.render(&gpu, scene, t, &[view]).unwrap().remove(0)
+    r.render_one(&gpu, scene, t, view).unwrap()
 }
 
 #[test]

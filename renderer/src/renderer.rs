@@ -113,17 +113,42 @@ pub struct Renderer {
     rays: Vec<(Camera, wgpu::Buffer)>,
 }
 
-fn storage_entry(binding: u32, visibility: wgpu::ShaderStages, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+fn buffer_entry(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+    ty: wgpu::BufferBindingType,
+    has_dynamic_offset: bool,
+    min_binding_size: Option<wgpu::BufferSize>,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility,
         ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
+            ty,
+            has_dynamic_offset,
+            min_binding_size,
         },
         count: None,
     }
+}
+
+fn storage_entry(binding: u32, visibility: wgpu::ShaderStages, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    buffer_entry(
+        binding,
+        visibility,
+        wgpu::BufferBindingType::Storage { read_only },
+        false,
+        None,
+    )
+}
+
+/// Each resource bound at its index in the list, as every layout here numbers its bindings.
+fn bindings<'a>(resources: impl IntoIterator<Item = wgpu::BindingResource<'a>>) -> Vec<wgpu::BindGroupEntry<'a>> {
+    resources
+        .into_iter()
+        .zip(0..)
+        .map(|(resource, binding)| wgpu::BindGroupEntry { binding, resource })
+        .collect()
 }
 
 /// Halton (2, 3) points centred on the pixel: any prefix covers the pixel evenly.
@@ -244,30 +269,18 @@ impl Renderer {
         });
         let face_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("face"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: true,
-                    min_binding_size: wgpu::BufferSize::new(size_of::<FaceUniform>() as u64),
-                },
-                count: None,
-            }],
+            entries: &[buffer_entry(
+                0,
+                wgpu::ShaderStages::VERTEX,
+                wgpu::BufferBindingType::Uniform,
+                true,
+                wgpu::BufferSize::new(size_of::<FaceUniform>() as u64),
+            )],
         });
         let resolve_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("resolve"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: compute,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
+                buffer_entry(0, compute, wgpu::BufferBindingType::Uniform, false, None),
                 storage_entry(1, compute, true),
                 wgpu::BindGroupLayoutEntry {
                     binding: 2,
@@ -406,14 +419,11 @@ impl Renderer {
         let face_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("faces"),
             layout: &face_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: &face_buffer,
-                    offset: 0,
-                    size: wgpu::BufferSize::new(size_of::<FaceUniform>() as u64),
-                }),
-            }],
+            entries: &bindings([wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer: &face_buffer,
+                offset: 0,
+                size: wgpu::BufferSize::new(size_of::<FaceUniform>() as u64),
+            })]),
         });
         let params = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("params"),
@@ -502,6 +512,18 @@ impl Renderer {
             .collect()
     }
 
+    /// Renders one view of the scene at time t.
+    pub fn render_one(
+        &mut self,
+        gpu_scene: &GpuScene,
+        scene: &Scene,
+        t: f64,
+        view: View,
+    ) -> Result<Frame, RenderError> {
+        let mut frames = self.render(gpu_scene, scene, t, &[view])?;
+        Ok(frames.remove(0))
+    }
+
     fn render_view(&mut self, gpu_scene: &GpuScene, scene: &Scene, t: f64, view: &View) -> Result<Frame, RenderError> {
         self.check_view(view.camera)?;
         let scope = self.gpu.open_scope();
@@ -531,36 +553,15 @@ impl Renderer {
         let scene_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("scene"),
             layout: &self.pipelines.scene_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: gpu_scene.vertices.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: gpu_scene.indices.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: gpu_scene.instances.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: gpu_scene.materials.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: gpu_scene.texels.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: gpu_scene.adjacency.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 6,
-                    resource: gpu_scene.camera_positions.as_entire_binding(),
-                },
-            ],
+            entries: &bindings([
+                gpu_scene.vertices.as_entire_binding(),
+                gpu_scene.indices.as_entire_binding(),
+                gpu_scene.instances.as_entire_binding(),
+                gpu_scene.materials.as_entire_binding(),
+                gpu_scene.texels.as_entire_binding(),
+                gpu_scene.adjacency.as_entire_binding(),
+                gpu_scene.camera_positions.as_entire_binding(),
+            ]),
         });
         let targets = self.targets.as_ref().expect("ensured above");
         let mut encoder = device.create_command_encoder(&Default::default());
@@ -568,24 +569,12 @@ impl Renderer {
             let transform_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("transform"),
                 layout: &self.pipelines.transform_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: gpu_scene.vertices.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: gpu_scene.instances.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: gpu_scene.owners.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: gpu_scene.camera_positions.as_entire_binding(),
-                    },
-                ],
+                entries: &bindings([
+                    gpu_scene.vertices.as_entire_binding(),
+                    gpu_scene.instances.as_entire_binding(),
+                    gpu_scene.owners.as_entire_binding(),
+                    gpu_scene.camera_positions.as_entire_binding(),
+                ]),
             });
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.pipelines.transform_pipeline);
@@ -665,36 +654,18 @@ impl Renderer {
         let resolve_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("resolve"),
             layout: &self.pipelines.resolve_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: self.pipelines.params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: self.rays[ray_index].1.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&targets.array_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: outputs.buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: outputs.further.as_entire_binding(),
-                },
-            ],
+            entries: &bindings([
+                self.pipelines.params.as_entire_binding(),
+                self.rays[ray_index].1.as_entire_binding(),
+                wgpu::BindingResource::TextureView(&targets.array_view),
+                outputs.buffer.as_entire_binding(),
+                outputs.further.as_entire_binding(),
+            ]),
         });
         let dispatch_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("further dispatch"),
             layout: &self.pipelines.dispatch_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: outputs.further_dispatch.as_entire_binding(),
-            }],
+            entries: &bindings([outputs.further_dispatch.as_entire_binding()]),
         });
         let mut encoder = device.create_command_encoder(&Default::default());
         encoder.clear_buffer(&outputs.further, 0, Some(4));

@@ -29,11 +29,7 @@ pub(crate) fn check(renderer: &mut Renderer) -> Result<(), String> {
     let size = Vec3::splat(2.0 * half as f32);
     let instance = scene.add_object(
         Mesh::cuboid(size).flipped(),
-        Texture {
-            width: 1,
-            height: 1,
-            rgba8: COLOUR.to_vec(),
-        },
+        Texture::solid(COLOUR),
         [1.0; 4],
         CLASS,
         Motion::Static(Pose::IDENTITY),
@@ -52,18 +48,13 @@ pub(crate) fn check(renderer: &mut Renderer) -> Result<(), String> {
     let centre = DVec3::new(0.31, -0.17, 0.09) * half;
     let pose = Pose::new(glam::DQuat::from_euler(glam::EulerRot::ZYX, 0.4, 0.3, 0.2), centre);
     let gpu_scene = renderer.upload(&scene).map_err(|e| e.to_string())?;
+    let view = View {
+        camera: &camera,
+        camera_to_world: pose,
+    };
     let frame = renderer
-        .render(
-            &gpu_scene,
-            &scene,
-            0.0,
-            &[View {
-                camera: &camera,
-                camera_to_world: pose,
-            }],
-        )
-        .map_err(|e| e.to_string())?
-        .remove(0);
+        .render_one(&gpu_scene, &scene, 0.0, view)
+        .map_err(|e| e.to_string())?;
     let mut seen = 0;
     for v in 0..frame.height {
         for u in 0..frame.width {

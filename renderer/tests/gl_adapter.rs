@@ -34,11 +34,7 @@ fn an_opengl_adapter_renders_the_exact_answer_or_is_refused() {
     let mut scene = Scene::empty();
     scene.add_object(
         Mesh::plane(400.0, 400.0),
-        Texture {
-            width: 1,
-            height: 1,
-            rgba8: vec![90, 90, 90, 255],
-        },
+        Texture::solid([90, 90, 90, 255]),
         [1.0; 4],
         SemanticClass::Road,
         Motion::Static(Pose::IDENTITY),
@@ -55,18 +51,11 @@ fn an_opengl_adapter_renders_the_exact_answer_or_is_refused() {
         DVec3::new(0.0, 0.0, height),
     );
     let gpu_scene = renderer.upload(&scene).unwrap();
-    let frame = renderer
-        .render(
-            &gpu_scene,
-            &scene,
-            0.0,
-            &[View {
-                camera: &camera,
-                camera_to_world: pose,
-            }],
-        )
-        .unwrap()
-        .remove(0);
+    let view = View {
+        camera: &camera,
+        camera_to_world: pose,
+    };
+    let frame = renderer.render_one(&gpu_scene, &scene, 0.0, view).unwrap();
     let mut checked = 0;
     for v in 0..frame.height {
         for u in 0..frame.width {

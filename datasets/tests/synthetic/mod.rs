@@ -9,30 +9,15 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-use std::time::{Duration, SystemTime};
 
 use svdist_camera::CameraName;
 use svdist_datasets::codec::{self, VehicleData};
 use svdist_datasets::expected::SequenceEgo;
 use svdist_datasets::{FileKind, GenerateConfig, Layout, Plan, Preset};
 
-/// A fresh folder under the target's tmp dir; folders of earlier runs older than an hour go.
-pub fn scratch(name: &str) -> tempfile::TempDir {
-    let base = Path::new(env!("CARGO_TARGET_TMPDIR")).join("svdist-datasets-synthetic");
-    std::fs::create_dir_all(&base).unwrap();
-    if let Ok(entries) = std::fs::read_dir(&base) {
-        for e in entries.flatten() {
-            let old = e
-                .metadata()
-                .and_then(|m| m.modified())
-                .is_ok_and(|t| SystemTime::now().duration_since(t).unwrap_or_default() > Duration::from_secs(3600));
-            if old {
-                let _ = std::fs::remove_dir_all(e.path());
-            }
-        }
-    }
-    tempfile::Builder::new().prefix(name).tempdir_in(base).unwrap()
-}
+#[path = "../common/scratch.rs"]
+mod scratch;
+pub use scratch::scratch;
 
 /// Three sequences (train, val, test_unseen) of two frames at 160×121, small scene textures.
 pub const CONFIG: &str = "sequences = 3\nframes = 2\nresolution = [160, 121]\n\

@@ -11,6 +11,20 @@ use svdist_camera::*;
 use svdist_renderer::*;
 use svdist_scenes::{Mesh, Motion, Scene, SemanticClass, Texture};
 
+/// Calls `$runner!` with the name of every case, so that no test binary misses one.
+macro_rules! every_case {
+    ($runner:ident) => {
+        $runner!(
+            inside_a_polyhedron_every_pixel_matches_the_cpu_ray_cast,
+            ground_plane_is_seen_at_h_over_cos_for_every_model_and_pitch,
+            boxes_have_the_class_and_instance_of_a_cpu_ray_cast,
+            unshaded_texture_shows_its_value_at_the_exact_hit_uv,
+            anti_aliasing_blends_only_across_edges,
+            sub_texel_poles_and_lane_marks_are_not_missed,
+        );
+    };
+}
+
 /// `None`: the adapter `Renderer::new` picks; else only these backends.
 pub type Backends = Option<svdist_renderer::Backends>;
 
@@ -32,14 +46,6 @@ fn lenses(width: u32, height: u32) -> Vec<(&'static str, Camera)> {
     svdist_camera::fixtures::every_model(width, height)
 }
 
-fn solid(rgba: [u8; 4]) -> Texture {
-    Texture {
-        width: 1,
-        height: 1,
-        rgba8: rgba.to_vec(),
-    }
-}
-
 /// A camera looking along world `forward` (tilted), at `position`.
 fn pose_looking(position: DVec3, yaw: f64, pitch_down: f64, roll: f64) -> Pose {
     let rotation = Orientation::Angles {
@@ -56,7 +62,7 @@ fn render_one(r: &mut Renderer, gpu_scene: &GpuScene, scene: &Scene, camera: &Ca
         camera,
         camera_to_world: pose,
     };
-    r.render(gpu_scene, scene, 0.0, &[view]).unwrap().remove(0)
+    r.render_one(gpu_scene, scene, 0.0, view).unwrap()
 }
 
 fn world_ray(camera: &Camera, pose: &Pose, u: u32, v: u32) -> Option<DVec3> {
@@ -69,7 +75,7 @@ pub fn inside_a_polyhedron_every_pixel_matches_the_cpu_ray_cast(backends: Backen
     let mut scene = Scene::empty();
     scene.add_object(
         Mesh::uv_sphere(5.0, 48, 24, true),
-        solid([200, 180, 160, 255]),
+        Texture::solid([200, 180, 160, 255]),
         [1.0; 4],
         SemanticClass::Void,
         Motion::Static(Pose::IDENTITY),
@@ -127,7 +133,7 @@ pub fn ground_plane_is_seen_at_h_over_cos_for_every_model_and_pitch(backends: Ba
     // 400 m square in 10 m tiles: no single triangle's f32 corners are far from the camera.
     scene.add_object(
         Mesh::plane_subdivided(400.0, 400.0, 40, 40),
-        solid([128, 128, 128, 255]),
+        Texture::solid([128, 128, 128, 255]),
         [1.0; 4],
         SemanticClass::Road,
         Motion::Static(Pose::IDENTITY),
@@ -185,7 +191,7 @@ pub fn boxes_have_the_class_and_instance_of_a_cpu_ray_cast(backends: Backends) {
     let mut scene = Scene::empty();
     scene.add_object(
         Mesh::plane(60.0, 60.0),
-        solid([90, 90, 90, 255]),
+        Texture::solid([90, 90, 90, 255]),
         [1.0; 4],
         SemanticClass::Road,
         Motion::Static(Pose::IDENTITY),
@@ -227,7 +233,7 @@ pub fn boxes_have_the_class_and_instance_of_a_cpu_ray_cast(backends: Backends) {
     for (class, size, at, yaw) in boxes {
         let i = scene.add_object(
             Mesh::cuboid(size),
-            solid([200, 40, 40, 255]),
+            Texture::solid([200, 40, 40, 255]),
             [1.0; 4],
             class,
             Motion::Static(Pose::new(DQuat::from_rotation_z(yaw), at)),
@@ -373,7 +379,7 @@ pub fn anti_aliasing_blends_only_across_edges(backends: Backends) {
     scene.lighting.sky_color = [0.0, 0.0, 1.0];
     scene.add_object(
         Mesh::plane(3.0, 2.0),
-        solid([255, 0, 0, 255]),
+        Texture::solid([255, 0, 0, 255]),
         [1.0; 4],
         SemanticClass::Road,
         Motion::Static(Pose::IDENTITY),
@@ -418,7 +424,7 @@ pub fn sub_texel_poles_and_lane_marks_are_not_missed(backends: Backends) {
     let mut scene = Scene::empty();
     scene.add_object(
         Mesh::plane_subdivided(120.0, 120.0, 12, 12),
-        solid([90, 90, 90, 255]),
+        Texture::solid([90, 90, 90, 255]),
         [1.0; 4],
         SemanticClass::Road,
         Motion::Static(Pose::IDENTITY),
@@ -431,7 +437,7 @@ pub fn sub_texel_poles_and_lane_marks_are_not_missed(backends: Backends) {
         let width = (0.01 + 0.05 * unit()) as f32;
         scene.add_object(
             Mesh::cuboid(Vec3::new(width, width, 3.0)),
-            solid([200, 200, 200, 255]),
+            Texture::solid([200, 200, 200, 255]),
             [1.0; 4],
             SemanticClass::TrafficSign,
             Motion::Static(Pose::new(
@@ -447,7 +453,7 @@ pub fn sub_texel_poles_and_lane_marks_are_not_missed(backends: Backends) {
         let (sx, sy) = if along { (6.0, 0.12) } else { (0.12, 6.0) };
         scene.add_object(
             Mesh::plane(sx, sy),
-            solid([240, 240, 240, 255]),
+            Texture::solid([240, 240, 240, 255]),
             [1.0; 4],
             SemanticClass::Lanemarks,
             Motion::Static(Pose::new(
