@@ -345,7 +345,7 @@ impl Worker {
         let (_, scene, gpu) = self.scene(renderer, d.scene)?;
         let mut render = |t: f64| {
             let view = View {
-                camera: &calibration.camera,
+                lens: &calibration.camera,
                 camera_to_world: scene.ego.trajectory.pose_at(t) * extrinsic,
             };
             let frame = renderer.render_one(gpu, scene, t, view)?;

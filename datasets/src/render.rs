@@ -43,7 +43,7 @@ pub fn render_calibration(renderer: &mut Renderer, scene: &Scene, t: f64, calibr
     let gpu = renderer.upload(scene)?;
     let camera_to_world = scene.ego.trajectory.pose_at(t) * calibration.extrinsic.pose();
     let view = View {
-        camera: &calibration.camera,
+        lens: &calibration.camera,
         camera_to_world,
     };
     Ok(renderer.render_one(&gpu, scene, t, view)?)

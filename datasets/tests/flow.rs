@@ -72,7 +72,7 @@ fn pose_looking(position: DVec3, yaw_deg: f64, pitch_down_deg: f64, roll_deg: f6
 
 fn render(r: &mut Renderer, gpu: &GpuScene, scene: &Scene, camera: &Camera, pose: Pose, t: f64) -> Frame {
     let view = View {
-        camera,
+        lens: camera,
         camera_to_world: pose,
     };
     r.render_one(gpu, scene, t, view).unwrap()

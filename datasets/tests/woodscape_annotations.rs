@@ -192,7 +192,7 @@ fn render(scene: &Scene, t: f64) -> svdist_renderer::Frame {
     }
     .rotation();
     let view = View {
-        camera: &camera,
+        lens: &camera,
         camera_to_world: Pose::new(rotation, DVec3::new(0.0, 0.0, 1.0)),
     };
     r.render_one(&gpu, scene, t, view).unwrap()

@@ -37,7 +37,7 @@ const RAY_CACHE: usize = 8;
 /// One camera to render: its lens and its pose in the world.
 #[derive(Clone, Copy, Debug)]
 pub struct View<'a> {
-    pub camera: &'a Camera,
+    pub lens: &'a Camera,
     /// Camera → world.
     pub camera_to_world: Pose,
 }
@@ -446,8 +446,8 @@ impl Renderer {
 
     /// Refuses, before anything is drawn, a lens whose per-pixel buffers this adapter cannot
     /// bind. Callers validating a whole config ask it for every lens before writing anything.
-    pub fn check_view(&self, camera: &Camera) -> Result<(), RenderError> {
-        let (width, height) = camera.size();
+    pub fn check_view(&self, lens: &Camera) -> Result<(), RenderError> {
+        let (width, height) = lens.size();
         let pixels = width as u64 * height as u64;
         let size = format!("a {width}×{height} image");
         self.gpu.fits(&format!("the per-pixel output of {size}"), pixels * 12)?;
@@ -486,7 +486,7 @@ impl Renderer {
             .cameras
             .iter()
             .map(|c| View {
-                camera: &c.lens,
+                lens: &c.lens,
                 camera_to_world: vehicle_to_world * c.extrinsic,
             })
             .collect();
@@ -525,7 +525,7 @@ impl Renderer {
     }
 
     fn render_view(&mut self, gpu_scene: &GpuScene, scene: &Scene, t: f64, view: &View) -> Result<Frame, RenderError> {
-        self.check_view(view.camera)?;
+        self.check_view(view.lens)?;
         let scope = self.gpu.open_scope();
         let frame = self.render_view_in_scope(gpu_scene, scene, t, view);
         self.gpu.close(scope)?;
@@ -539,13 +539,13 @@ impl Renderer {
         t: f64,
         view: &View,
     ) -> Result<Frame, RenderError> {
-        let (width, height) = view.camera.size();
-        let face_count = cube::face_count(view.camera);
+        let (width, height) = view.lens.size();
+        let face_count = cube::face_count(view.lens);
         let face_size =
-            cube::face_size(view.camera, &self.settings).min(self.gpu.device.limits().max_texture_dimension_2d);
+            cube::face_size(view.lens, &self.settings).min(self.gpu.device.limits().max_texture_dimension_2d);
         self.ensure_targets(face_size);
         self.ensure_outputs(width as u64 * height as u64);
-        let ray_index = self.ray_buffer(view.camera);
+        let ray_index = self.ray_buffer(view.lens);
         let device = &self.gpu.device;
 
         let start = Instant::now();

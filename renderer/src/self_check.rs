@@ -49,7 +49,7 @@ pub(crate) fn check(renderer: &mut Renderer) -> Result<(), String> {
     let pose = Pose::new(glam::DQuat::from_euler(glam::EulerRot::ZYX, 0.4, 0.3, 0.2), centre);
     let gpu_scene = renderer.upload(&scene).map_err(|e| e.to_string())?;
     let view = View {
-        camera: &camera,
+        lens: &camera,
         camera_to_world: pose,
     };
     let frame = renderer

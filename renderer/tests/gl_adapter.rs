@@ -52,7 +52,7 @@ fn an_opengl_adapter_renders_the_exact_answer_or_is_refused() {
     );
     let gpu_scene = renderer.upload(&scene).unwrap();
     let view = View {
-        camera: &camera,
+        lens: &camera,
         camera_to_world: pose,
     };
     let frame = renderer.render_one(&gpu_scene, &scene, 0.0, view).unwrap();

@@ -100,7 +100,7 @@ fn main() -> Result<()> {
     let vehicle_to_world = scene.ego.trajectory.pose_at(t);
     let camera_to_world = vehicle_to_world * mount;
     let view = View {
-        camera: &camera,
+        lens: &camera,
         camera_to_world,
     };
     std::fs::create_dir_all(&args.out_dir)?;

@@ -59,7 +59,7 @@ fn pose_looking(position: DVec3, yaw: f64, pitch_down: f64, roll: f64) -> Pose {
 
 fn render_one(r: &mut Renderer, gpu_scene: &GpuScene, scene: &Scene, camera: &Camera, pose: Pose) -> Frame {
     let view = View {
-        camera,
+        lens: camera,
         camera_to_world: pose,
     };
     r.render_one(gpu_scene, scene, 0.0, view).unwrap()
