@@ -34,13 +34,12 @@ const STEPS: usize = 90;
 ///
 /// The data order is a permutation per epoch (six steps of two images), so the first and the last
 /// epoch see the same twelve images: their mean photometric losses compare the network, not the
-/// batches. Measured (90 steps at 1e-3, 128×96, base width 8; 33 s of training in a debug build
-/// on a loaded 2-core machine, 62 s for the whole test with rendering and evaluation): the
-/// photometric loss 0.0759 → 0.0501 (1.51×), Abs Rel 8.41 → 4.40 (1.91×); asserted: at least
-/// 1.25× and 1.5× lower. (A 1e-3 run of 60 steps gave 1.45× and 1.70×; the loss is flat for
-/// about the first five epochs, then falls.) Abs Rel
-/// is large in absolute terms because the metric counts the own car's body (valid ground truth
-/// at well under a metre), which the ego mask keeps out of the photometric loss.
+/// batches. Measured (90 steps at 1e-3, 128×96, base width 8; 16 s of training in a debug
+/// build): the photometric loss 0.0757 → 0.0610 (1.24×), Abs Rel 1.721 → 0.266 (6.46×), with the
+/// renderer's texture filtering; asserted: at least 1.15× and 3× lower. (Before the filtering,
+/// on point-sampled textures: 0.0759 → 0.0501, 1.51×, and Abs Rel 8.41 → 4.40, 1.91×.) The metric
+/// counts the own car's body (valid ground truth at well under a metre), which the ego mask keeps
+/// out of the photometric loss.
 #[test]
 fn self_supervised_training_lowers_the_photometric_loss_and_abs_rel() {
     let data = tiny();
@@ -84,11 +83,11 @@ fn self_supervised_training_lowers_the_photometric_loss_and_abs_rel() {
         before / after
     );
     assert!(
-        last * 1.25 < first,
+        last * 1.15 < first,
         "the photometric loss fell from {first} to {last} only"
     );
     assert!(
-        after * 1.5 < before,
+        after * 3.0 < before,
         "Abs Rel {after} after training, {before} untrained"
     );
 }

@@ -602,8 +602,8 @@ pub fn encode_files(
     (class, instance): (&[u8], &[u16]),
     moving: &[u16],
     ego_body: Option<u16>,
+    encoding: crate::codec::Encoding,
 ) -> Result<[(crate::layout::FileKind, Vec<u8>); 4]> {
-    use crate::codec::{encode_gray8_png, encode_rgb_png};
     use crate::layout::FileKind;
     let n = (w as usize) * (h as usize);
     if class.len() != n || instance.len() != n {
@@ -621,10 +621,10 @@ pub fn encode_files(
             encode_instance_json(&format!("{image}.png"), w, h, &regions, ego_body),
         ),
         (FileKind::Boxes2d, encode_boxes(&boxes(w, instance, class))),
-        (FileKind::MotionGtLabels, encode_gray8_png(w, h, &motion)),
+        (FileKind::MotionGtLabels, encoding.gray8_png(w, h, &motion)),
         (
             FileKind::MotionRgbLabels,
-            encode_rgb_png(w, h, &motion_rgb_labels(&motion, class)),
+            encoding.rgb_png(w, h, &motion_rgb_labels(&motion, class)),
         ),
     ])
 }
@@ -633,15 +633,15 @@ pub fn encode_files(
 /// and motion files of one image from its class and instance maps.
 pub fn write_annotations(
     layout: &crate::layout::Layout,
-    frame: u64,
-    cam: svdist_camera::CameraName,
+    (frame, cam): (u64, svdist_camera::CameraName),
     size: (u32, u32),
     maps: (&[u8], &[u16]),
     moving: &[u16],
     ego_body: Option<u16>,
+    encoding: crate::codec::Encoding,
 ) -> Result<()> {
     let image = crate::layout::image_name(frame, cam);
-    for (kind, bytes) in encode_files(&image, size, maps, moving, ego_body)? {
+    for (kind, bytes) in encode_files(&image, size, maps, moving, ego_body, encoding)? {
         crate::fs::write_atomic(&layout.path(kind, frame, cam), &bytes)?;
     }
     Ok(())

@@ -1,10 +1,10 @@
-//! Encoding and decoding of every file kind, with fixed settings so that the same pixels always
-//! give the same bytes: PNG (zlib level "default", adaptive filter; RGB8, 8-bit gray labels,
-//! 16-bit gray instances), OpenEXR (scan lines, ZIP per 16 lines, increasing line order; one
-//! float32 luminance channel `Y` holding metres, 0 where not valid, so that OpenCV, OpenEXR,
-//! imageio and Blender open it as a one-channel float image), and JSON (keys sorted,
-//! a final newline; vehicle data with a four-space indent, calibrations with WoodScape's
-//! two-space one).
+//! Encoding and decoding of every file kind, with fixed settings so that the same pixels and the
+//! same [`Encoding`] always give the same bytes: PNG (RGB8, 8-bit gray labels, 16-bit gray
+//! instances), OpenEXR (scan lines, increasing line order; one float32 luminance channel `Y`
+//! holding metres, 0 where not valid, so that OpenCV, OpenEXR, imageio and Blender open it as a
+//! one-channel float image), and JSON (keys sorted, a final newline; vehicle data with a
+//! four-space indent, calibrations with WoodScape's two-space one). Every compression is
+//! lossless: the encoding changes sizes and time, never a decoded value.
 
 use std::io::Cursor;
 use std::path::Path;
@@ -29,30 +29,183 @@ pub const DISTANCE_COMMENT: &str = "svdist distance: Euclidean distance from the
 /// A custom string attribute naming the unit of `Y`.
 pub const DISTANCE_UNITS_ATTRIBUTE: &str = "units";
 
-fn png(width: u32, height: u32, data: &[u8], color: ExtendedColorType) -> Vec<u8> {
-    let mut out = Vec::new();
-    let encoder = PngEncoder::new_with_quality(&mut out, CompressionType::Default, FilterType::Adaptive);
-    encoder
-        .write_image(data, width, height, color)
-        .expect("PNG encoding of an in-memory buffer of the right size cannot fail");
-    out
+/// How a dataset's PNG and EXR files are compressed (the config's `[encoding]`). Lossless
+/// either way; the defaults were chosen by measurement (bench/README.md, "Encoding").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Encoding {
+    #[serde(default)]
+    pub png: PngCompression,
+    #[serde(default)]
+    pub exr: ExrCompression,
 }
 
-/// RGB8, 3 bytes a pixel, row-major.
+/// PNG's deflate effort (each with the PNG filter that measured best with it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PngCompression {
+    /// fdeflate's fast mode, Paeth filter.
+    #[default]
+    Fast,
+    /// zlib level 6, adaptive filter (svdist's encoding before the `[encoding]` key).
+    Default,
+    /// zlib level 9, adaptive filter.
+    Best,
+    /// Stored, unfiltered.
+    None,
+}
+
+/// OpenEXR's lossless compressions.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ExrCompression {
+    None,
+    #[default]
+    Rle,
+    /// Deflate per scan line.
+    Zips,
+    /// Deflate per 16 scan lines (svdist's encoding before the `[encoding]` key).
+    Zip16,
+    /// Wavelet, per 32 scan lines.
+    Piz,
+}
+
+impl PngCompression {
+    pub const ALL: [PngCompression; 4] = [Self::Fast, Self::Default, Self::Best, Self::None];
+
+    fn settings(self) -> (CompressionType, FilterType) {
+        match self {
+            Self::Fast => (CompressionType::Fast, FilterType::Paeth),
+            Self::Default => (CompressionType::Default, FilterType::Adaptive),
+            Self::Best => (CompressionType::Best, FilterType::Adaptive),
+            Self::None => (CompressionType::Uncompressed, FilterType::NoFilter),
+        }
+    }
+}
+
+impl ExrCompression {
+    pub const ALL: [ExrCompression; 5] = [Self::None, Self::Rle, Self::Zips, Self::Zip16, Self::Piz];
+
+    fn compression(self) -> exr::compression::Compression {
+        use exr::compression::Compression;
+        match self {
+            Self::None => Compression::Uncompressed,
+            Self::Rle => Compression::RLE,
+            Self::Zips => Compression::ZIP1,
+            Self::Zip16 => Compression::ZIP16,
+            Self::Piz => Compression::PIZ,
+        }
+    }
+}
+
+impl Encoding {
+    pub fn is_default(&self) -> bool {
+        *self == Encoding::default()
+    }
+
+    fn png(self, width: u32, height: u32, data: &[u8], color: ExtendedColorType) -> Vec<u8> {
+        let mut out = Vec::new();
+        let (compression, filter) = self.png.settings();
+        PngEncoder::new_with_quality(&mut out, compression, filter)
+            .write_image(data, width, height, color)
+            .expect("PNG encoding of an in-memory buffer of the right size cannot fail");
+        out
+    }
+
+    /// RGB8, 3 bytes a pixel, row-major.
+    pub fn rgb_png(self, width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
+        assert_eq!(rgb.len(), (width * height * 3) as usize);
+        self.png(width, height, rgb, ExtendedColorType::Rgb8)
+    }
+
+    /// RGB16 (native-endian samples, as `image` takes them), 6 bytes a pixel.
+    pub fn rgb16_png(self, width: u32, height: u32, bytes: &[u8]) -> Vec<u8> {
+        assert_eq!(bytes.len(), (width * height * 6) as usize);
+        self.png(width, height, bytes, ExtendedColorType::Rgb16)
+    }
+
+    pub fn gray8_png(self, width: u32, height: u32, v: &[u8]) -> Vec<u8> {
+        assert_eq!(v.len(), (width * height) as usize);
+        self.png(width, height, v, ExtendedColorType::L8)
+    }
+
+    pub fn gray16_png(self, width: u32, height: u32, v: &[u16]) -> Vec<u8> {
+        assert_eq!(v.len(), (width * height) as usize);
+        let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_ne_bytes()).collect();
+        self.png(width, height, &bytes, ExtendedColorType::L16)
+    }
+
+    /// One float32 `Y` channel of metres, 0 where not valid (`pLinear` off: it is data, not a
+    /// colour to quantise), and the header's `comments` and `units` attributes saying so. A valid
+    /// distance is never 0 (a surface at the optical centre cannot be seen), so 0 ⇔ invalid loses
+    /// nothing.
+    pub fn distance_exr(self, width: u32, height: u32, distance: &[f32], valid: &[bool]) -> Vec<u8> {
+        use exr::prelude::*;
+        assert_eq!(distance.len(), (width * height) as usize);
+        assert_eq!(valid.len(), distance.len());
+        let y: Vec<f32> = distance
+            .iter()
+            .zip(valid)
+            .map(|(&d, &v)| if v { d } else { 0.0 })
+            .collect();
+        let mut channel = AnyChannel::new(DISTANCE_CHANNEL, FlatSamples::F32(y));
+        channel.quantize_linearly = false;
+        let channels = AnyChannels::sort(SmallVec::from_vec(vec![channel]));
+        let mut attributes = LayerAttributes {
+            comments: Some(Text::from(DISTANCE_COMMENT)),
+            ..LayerAttributes::default()
+        };
+        // One custom attribute only: `other` is a hash map, and one entry keeps the bytes fixed.
+        attributes.other.insert(
+            Text::from(DISTANCE_UNITS_ATTRIBUTE),
+            exr::meta::attribute::AttributeValue::Text(Text::from("m")),
+        );
+        self.exr_layer(width, height, attributes, channels)
+    }
+
+    /// One layer as OpenEXR bytes: scan lines in increasing order, so that the same samples
+    /// always give the same bytes.
+    pub fn exr_layer(
+        self,
+        width: u32,
+        height: u32,
+        attributes: exr::prelude::LayerAttributes,
+        channels: exr::prelude::AnyChannels<exr::prelude::FlatSamples>,
+    ) -> Vec<u8> {
+        use exr::prelude::*;
+        let encoding = exr::prelude::Encoding {
+            compression: self.exr.compression(),
+            blocks: Blocks::ScanLines,
+            line_order: LineOrder::Increasing,
+        };
+        let layer = Layer::new((width as usize, height as usize), attributes, encoding, channels);
+        let mut out = Cursor::new(Vec::new());
+        Image::from_layer(layer)
+            .write()
+            .to_buffered(&mut out)
+            .expect("EXR encoding of an in-memory image cannot fail");
+        out.into_inner()
+    }
+}
+
+/// [`Encoding::rgb_png`] with the default encoding (previews, charts, predictions).
 pub fn encode_rgb_png(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
-    assert_eq!(rgb.len(), (width * height * 3) as usize);
-    png(width, height, rgb, ExtendedColorType::Rgb8)
+    Encoding::default().rgb_png(width, height, rgb)
 }
 
+/// [`Encoding::gray8_png`] with the default encoding.
 pub fn encode_gray8_png(width: u32, height: u32, v: &[u8]) -> Vec<u8> {
-    assert_eq!(v.len(), (width * height) as usize);
-    png(width, height, v, ExtendedColorType::L8)
+    Encoding::default().gray8_png(width, height, v)
 }
 
+/// [`Encoding::gray16_png`] with the default encoding.
 pub fn encode_gray16_png(width: u32, height: u32, v: &[u16]) -> Vec<u8> {
-    assert_eq!(v.len(), (width * height) as usize);
-    let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_ne_bytes()).collect();
-    png(width, height, &bytes, ExtendedColorType::L16)
+    Encoding::default().gray16_png(width, height, v)
+}
+
+/// [`Encoding::distance_exr`] with the default encoding.
+pub fn encode_distance_exr(width: u32, height: u32, distance: &[f32], valid: &[bool]) -> Vec<u8> {
+    Encoding::default().distance_exr(width, height, distance, valid)
 }
 
 /// A colour triple of WoodScape's class-colour JSON as it lies on disk: the JSONs declare
@@ -70,56 +223,6 @@ pub fn rgb_labels(class: &[u8]) -> Vec<u8> {
         .map(|id| SemanticClass::from_id(id).map_or([0, 0, 0], |c| bgr_on_disk(c.rgb())))
         .collect();
     class.iter().flat_map(|&c| palette[c as usize]).collect()
-}
-
-/// One float32 `Y` channel of metres, 0 where not valid (`pLinear` off: it is data, not a colour
-/// to quantise), and the header's `comments` and `units` attributes saying so. A valid distance
-/// is never 0 (a surface at the optical centre cannot be seen), so 0 ⇔ invalid loses nothing.
-pub fn encode_distance_exr(width: u32, height: u32, distance: &[f32], valid: &[bool]) -> Vec<u8> {
-    use exr::prelude::*;
-    assert_eq!(distance.len(), (width * height) as usize);
-    assert_eq!(valid.len(), distance.len());
-    let y: Vec<f32> = distance
-        .iter()
-        .zip(valid)
-        .map(|(&d, &v)| if v { d } else { 0.0 })
-        .collect();
-    let mut channel = AnyChannel::new(DISTANCE_CHANNEL, FlatSamples::F32(y));
-    channel.quantize_linearly = false;
-    let channels = AnyChannels::sort(SmallVec::from_vec(vec![channel]));
-    let mut attributes = LayerAttributes {
-        comments: Some(Text::from(DISTANCE_COMMENT)),
-        ..LayerAttributes::default()
-    };
-    // One custom attribute only: `other` is a hash map, and one entry keeps the bytes fixed.
-    attributes.other.insert(
-        Text::from(DISTANCE_UNITS_ATTRIBUTE),
-        exr::meta::attribute::AttributeValue::Text(Text::from("m")),
-    );
-    write_exr_layer(width, height, attributes, channels)
-}
-
-/// One layer as OpenEXR bytes, with svdist's fixed encoding (ZIP per 16 scan lines, increasing
-/// line order), so that the same samples always give the same bytes.
-pub fn write_exr_layer(
-    width: u32,
-    height: u32,
-    attributes: exr::prelude::LayerAttributes,
-    channels: exr::prelude::AnyChannels<exr::prelude::FlatSamples>,
-) -> Vec<u8> {
-    use exr::prelude::*;
-    let encoding = Encoding {
-        compression: Compression::ZIP16,
-        blocks: Blocks::ScanLines,
-        line_order: LineOrder::Increasing,
-    };
-    let layer = Layer::new((width as usize, height as usize), attributes, encoding, channels);
-    let mut out = Cursor::new(Vec::new());
-    Image::from_layer(layer)
-        .write()
-        .to_buffered(&mut out)
-        .expect("EXR encoding of an in-memory image cannot fail");
-    out.into_inner()
 }
 
 /// A decoded distance file.

@@ -15,6 +15,7 @@ use svdist_renderer::RenderSettings;
 use svdist_scenes::layers::lookup;
 use svdist_scenes::{SceneConfig, SceneKind};
 
+use crate::codec::Encoding;
 use crate::error::{DatasetError, Result};
 
 pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
@@ -76,6 +77,10 @@ pub struct GenerateConfig {
     /// them keep their bytes.
     #[serde(default, skip_serializing_if = "OutputsConfig::is_default")]
     pub outputs: OutputsConfig,
+    /// How the PNG and EXR files are compressed (lossless); left out of the manifest at its
+    /// default, like `outputs`.
+    #[serde(default, skip_serializing_if = "Encoding::is_default")]
+    pub encoding: Encoding,
     /// Where the config was read from; not part of the dataset.
     #[serde(skip)]
     pub source: Source,

@@ -27,13 +27,11 @@
 use std::path::Path;
 
 use glam::{DMat3, DVec2, DVec3};
-use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-use image::{ExtendedColorType, ImageEncoder};
 use rayon::prelude::*;
 use svdist_camera::{Camera, CameraName, Pose};
 use svdist_scenes::{Motion, Scene};
 
-use crate::codec;
+use crate::codec::{self, Encoding};
 use crate::error::{DatasetError, Result};
 use crate::fs;
 use crate::layout::{FileKind, Layout};
@@ -306,10 +304,9 @@ fn kitti_value(f: f32) -> Option<u16> {
     (0.0..=65535.0).contains(&v).then_some(v as u16)
 }
 
-/// KITTI's 16-bit flow PNG (RGB16: u, v, valid), with fixed settings (fast deflate, adaptive
-/// filter: a fifth of the default level's time for 2.7 times its size, about 1.1 MB at
-/// 1280×966). Flows beyond the format's range (−512 … +511.98 px) are written invalid.
-pub fn encode_kitti_flow_png(flow: &OpticalFlow) -> Vec<u8> {
+/// KITTI's 16-bit flow PNG (RGB16: u, v, valid). Flows beyond the format's range
+/// (−512 … +511.98 px) are written invalid.
+pub fn encode_kitti_flow_png(flow: &OpticalFlow, encoding: Encoding) -> Vec<u8> {
     let n = flow.width as usize * flow.height as usize;
     assert_eq!(flow.flow.len(), n);
     assert_eq!(flow.valid.len(), n);
@@ -323,11 +320,7 @@ pub fn encode_kitti_flow_png(flow: &OpticalFlow) -> Vec<u8> {
             bytes.extend_from_slice(&c.to_ne_bytes());
         }
     }
-    let mut out = Vec::new();
-    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
-        .write_image(&bytes, flow.width, flow.height, ExtendedColorType::Rgb16)
-        .expect("PNG encoding of an in-memory buffer of the right size cannot fail");
-    out
+    encoding.rgb16_png(flow.width, flow.height, &bytes)
 }
 
 /// A KITTI flow PNG, decoded: flow (value − 2¹⁵) / 64 where the third channel is not 0.
@@ -359,7 +352,7 @@ pub fn decode_kitti_flow_png(bytes: &[u8], path: &Path) -> Result<OpticalFlow> {
 
 /// The scene flow as a float32 OpenEXR: channels R, G, B = x, y, z (0 where not valid), ZIP per
 /// 16 scan lines, and the [`SCENE_FLOW_ATTRIBUTE`] text.
-pub fn encode_scene_flow_exr(flow: &SceneFlow) -> Vec<u8> {
+pub fn encode_scene_flow_exr(flow: &SceneFlow, encoding: Encoding) -> Vec<u8> {
     use exr::prelude::*;
     let n = flow.width as usize * flow.height as usize;
     assert_eq!(flow.flow.len(), n);
@@ -384,7 +377,7 @@ pub fn encode_scene_flow_exr(flow: &SceneFlow) -> Vec<u8> {
         Text::from(SCENE_FLOW_ATTRIBUTE),
         AttributeValue::Text(Text::from(SCENE_FLOW_DESCRIPTION)),
     );
-    codec::write_exr_layer(flow.width, flow.height, attributes, channels)
+    encoding.exr_layer(flow.width, flow.height, attributes, channels)
 }
 
 /// A scene flow file, decoded (the file has no validity: take the distance file's).
@@ -637,7 +630,15 @@ mod generation {
 
         /// Computes and writes the motion files of camera `index` (`cam`) of frame `frame`,
         /// whose render at t is `current`.
-        pub fn write(&self, layout: &Layout, frame: u64, index: usize, cam: CameraName, current: &Frame) -> Result<()> {
+        pub fn write(
+            &self,
+            layout: &Layout,
+            encoding: Encoding,
+            frame: u64,
+            index: usize,
+            cam: CameraName,
+            current: &Frame,
+        ) -> Result<()> {
             let missing = || DatasetError::Invalid(format!("flow: frame {frame} has no camera {index} ({cam})"));
             let c = self.cameras.get(index).ok_or_else(missing)?;
             let previous = self.previous.get(index).ok_or_else(missing)?;
@@ -645,9 +646,15 @@ mod generation {
             let (backward, _) = compute(&c.camera, &c.rays, current.into(), previous.into(), &c.backward)?;
             let (forward, scene) = compute(&c.camera, &c.rays, current.into(), next.into(), &c.forward)?;
             let path = |kind| layout.path(kind, frame, cam);
-            write_atomic(&path(FileKind::FlowBackward), &encode_kitti_flow_png(&backward))?;
-            write_atomic(&path(FileKind::FlowForward), &encode_kitti_flow_png(&forward))?;
-            write_atomic(&path(FileKind::SceneFlowForward), &encode_scene_flow_exr(&scene))
+            write_atomic(
+                &path(FileKind::FlowBackward),
+                &encode_kitti_flow_png(&backward, encoding),
+            )?;
+            write_atomic(&path(FileKind::FlowForward), &encode_kitti_flow_png(&forward, encoding))?;
+            write_atomic(
+                &path(FileKind::SceneFlowForward),
+                &encode_scene_flow_exr(&scene, encoding),
+            )
         }
     }
 }
@@ -668,8 +675,12 @@ mod tests {
                 .collect(),
             valid: (0..12).map(|i| i % 5 != 0).collect(),
         };
-        let png = encode_kitti_flow_png(&flow);
-        assert_eq!(png, encode_kitti_flow_png(&flow), "same flow, same bytes");
+        let png = encode_kitti_flow_png(&flow, Encoding::default());
+        assert_eq!(
+            png,
+            encode_kitti_flow_png(&flow, Encoding::default()),
+            "same flow, same bytes"
+        );
         let back = decode_kitti_flow_png(&png, p).unwrap();
         for i in 0..12 {
             let in_range = flow.flow[i].iter().all(|&f| (-512.0..=511.98).contains(&f));
@@ -688,8 +699,12 @@ mod tests {
                 .collect(),
             valid: (0..12).map(|i| i != 3).collect(),
         };
-        let exr = encode_scene_flow_exr(&scene);
-        assert_eq!(exr, encode_scene_flow_exr(&scene), "same flow, same bytes");
+        let exr = encode_scene_flow_exr(&scene, Encoding::default());
+        assert_eq!(
+            exr,
+            encode_scene_flow_exr(&scene, Encoding::default()),
+            "same flow, same bytes"
+        );
         let back = decode_scene_flow_exr(&exr, p).unwrap();
         assert_eq!((back.width, back.height), (w, h));
         for i in 0..12 {

@@ -20,7 +20,7 @@ use svdist_camera::{Calibration, CameraName, Rig};
 use svdist_renderer::{Frame, GpuScene, Renderer};
 use svdist_scenes::Scene;
 
-use crate::codec::{self, VehicleData};
+use crate::codec::{self, Encoding, VehicleData};
 use crate::config::GenerateConfig;
 use crate::error::{DatasetError, Result};
 use crate::flow::{self, FlowJob};
@@ -109,11 +109,28 @@ pub struct GenerateReport {
     pub damaged: Vec<String>,
     pub elapsed: Duration,
     pub adapter: Option<String>,
+    /// Time the renderer took for this run's frames (its thread's wall time in it).
+    pub rendering: Duration,
+    /// Time spent encoding and writing this run's files, summed over the encoder threads.
+    pub encoding: Duration,
 }
 
 impl GenerateReport {
     pub fn frames_per_second(&self) -> f64 {
         self.rendered as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+
+    fn count_written(&mut self, encoding: Duration) {
+        self.rendered += 1;
+        self.encoding += encoding;
+    }
+
+    /// Encoding and writing's share of the time the two stages were busy. On a machine whose
+    /// renderer runs on the CPU (lavapipe) both stages share the same cores, so this is where
+    /// the cores' time went.
+    pub fn encoding_share(&self) -> f64 {
+        let (r, e) = (self.rendering.as_secs_f64(), self.encoding.as_secs_f64());
+        if r + e > 0.0 { e / (r + e) } else { 0.0 }
     }
 }
 
@@ -209,6 +226,8 @@ pub fn generate(config: &GenerateConfig, options: &GenerateOptions) -> Result<Ge
         damaged,
         elapsed: Duration::ZERO,
         adapter: None,
+        rendering: Duration::ZERO,
+        encoding: Duration::ZERO,
     };
     let Some((mut renderer, first_scene)) = prepared else {
         report.elapsed = started.elapsed();
@@ -218,17 +237,19 @@ pub fn generate(config: &GenerateConfig, options: &GenerateOptions) -> Result<Ge
     let bar = progress_bar(options.progress, total, report.skipped);
     let (job_tx, job_rx) = mpsc::sync_channel::<Job>(jobs);
     let job_rx = Mutex::new(job_rx);
-    let (done_tx, done_rx) = mpsc::channel::<Result<u64>>();
+    let (done_tx, done_rx) = mpsc::channel::<Result<Duration>>();
     std::thread::scope(|scope| -> Result<()> {
         for _ in 0..jobs {
             let (job_rx, done_tx, layout, bar) = (&job_rx, done_tx.clone(), &layout, &bar);
+            let encoding = config.encoding;
             let spawned = std::thread::Builder::new()
                 .name("svdist encoder".into())
                 .spawn_scoped(scope, move || {
                     loop {
                         let job = job_rx.lock().unwrap_or_else(|e| e.into_inner()).recv();
                         let Ok(job) = job else { break };
-                        let result = write_frame(layout, &job).map(|()| job.frame);
+                        let started = Instant::now();
+                        let result = write_frame(layout, encoding, &job).map(|()| started.elapsed());
                         if result.is_ok() {
                             bar.inc(1);
                         }
@@ -241,21 +262,25 @@ pub fn generate(config: &GenerateConfig, options: &GenerateOptions) -> Result<Ge
                 .map_err(|e| DatasetError::Invalid(format!("cannot start an encoder thread (--jobs {jobs}): {e}")))?;
         }
         drop(done_tx);
-        let rendered = render_frames(&plan, &pending, &mut renderer, first_scene, &job_tx, &done_rx);
+        let rendered = render_frames(
+            &plan,
+            &pending,
+            &mut renderer,
+            first_scene,
+            &job_tx,
+            &done_rx,
+            &mut report,
+        );
         drop(job_tx);
-        let (mut written, mut first_error) = match rendered {
-            Ok(n) => (n, None),
-            Err(e) => (0, Some(e)),
-        };
+        let mut first_error = rendered.err();
         for r in done_rx {
             match r {
-                Ok(_) => written += 1,
+                Ok(encoding) => report.count_written(encoding),
                 Err(e) => {
                     first_error.get_or_insert(e);
                 }
             }
         }
-        report.rendered = written;
         first_error.map_or(Ok(()), Err)
     })?;
     bar.finish_and_clear();
@@ -281,7 +306,8 @@ fn progress_bar(enabled: bool, total: u64, done: u64) -> indicatif::ProgressBar 
 }
 
 /// Renders the pending frames in order and hands them to the workers. Stops at the first
-/// worker error. Returns how many frames the workers reported written meanwhile.
+/// worker error. Counts the render time, and the frames the workers reported written meanwhile,
+/// in `report`.
 ///
 /// Each frame needs the rig at t and t − 1 (its previous image), and with `[outputs] flow` at
 /// t + 1 too. The last instants rendered are kept, so that a run of consecutive frames renders
@@ -295,8 +321,9 @@ fn render_frames(
     renderer: &mut Renderer,
     first_scene: Loaded,
     job_tx: &mpsc::SyncSender<Job>,
-    done_rx: &mpsc::Receiver<Result<u64>>,
-) -> Result<u64> {
+    done_rx: &mpsc::Receiver<Result<Duration>>,
+    report: &mut GenerateReport,
+) -> Result<()> {
     let rate = plan.frame_rate();
     let with_flow = plan.config.outputs.flow;
     // The scene being rendered, the rig renders kept, by (sequence, index in it), and with flow
@@ -304,12 +331,10 @@ fn render_frames(
     let mut current: Option<Loaded> = Some(first_scene);
     let mut kept: Vec<Kept> = Vec::new();
     let mut rays: Option<(usize, Vec<Arc<flow::Rays>>)> = None;
-    let mut written = 0;
     for &frame in pending {
         // A worker's failure (a full disk, say) ends the run before more is rendered.
         while let Ok(r) = done_rx.try_recv() {
-            r?;
-            written += 1;
+            report.count_written(r?);
         }
         let (seq, k) = plan.locate(frame);
         if current.as_ref().is_none_or(|c| c.0 != seq.index) {
@@ -319,12 +344,16 @@ fn render_frames(
         let k = k as i64;
         let t = seq.time(k, rate);
         let t_prev = seq.time(k - 1, rate);
+        let started = Instant::now();
         let previous = rig_at(renderer, loaded, &mut kept, k - 1, t_prev)?;
         let frames = rig_at(renderer, loaded, &mut kept, k, t)?;
+        report.rendering += started.elapsed();
         let (_, scene, _, rig) = loaded;
         let flow = if with_flow {
             let t_next = seq.time(k + 1, rate);
+            let started = Instant::now();
             let next = rig_at(renderer, loaded, &mut kept, k + 1, t_next)?;
+            report.rendering += started.elapsed();
             if rays.as_ref().is_none_or(|r| r.0 != seq.index) {
                 rays = Some((seq.index, flow::rig_rays(rig)));
             }
@@ -354,7 +383,7 @@ fn render_frames(
             break;
         }
     }
-    Ok(written)
+    Ok(())
 }
 
 /// A rig render of (sequence, index in it).
@@ -498,34 +527,31 @@ fn vehicle_data(scene: &Scene, seq: &SequencePlan, frame: u64, t: f64) -> Vehicl
     }
 }
 
-fn write_frame(layout: &Layout, job: &Job) -> Result<()> {
+fn write_frame(layout: &Layout, encoding: Encoding, job: &Job) -> Result<()> {
     for (i, cam) in CameraName::ALL.into_iter().enumerate() {
         let f = &job.frames[i];
         let (w, h) = (f.width, f.height);
         let path = |kind| layout.path(kind, job.frame, cam);
-        write_atomic(&path(FileKind::Rgb), &codec::encode_rgb_png(w, h, &f.rgb))?;
-        write_atomic(
-            &path(FileKind::Previous),
-            &codec::encode_rgb_png(w, h, &job.previous_rgb[i]),
-        )?;
-        write_atomic(&path(FileKind::GtLabels), &codec::encode_gray8_png(w, h, &f.class))?;
+        write_atomic(&path(FileKind::Rgb), &encoding.rgb_png(w, h, &f.rgb))?;
+        write_atomic(&path(FileKind::Previous), &encoding.rgb_png(w, h, &job.previous_rgb[i]))?;
+        write_atomic(&path(FileKind::GtLabels), &encoding.gray8_png(w, h, &f.class))?;
         write_atomic(
             &path(FileKind::RgbLabels),
-            &codec::encode_rgb_png(w, h, &codec::rgb_labels(&f.class)),
+            &encoding.rgb_png(w, h, &codec::rgb_labels(&f.class)),
         )?;
         write_atomic(
             &path(FileKind::Distance),
-            &codec::encode_distance_exr(w, h, &f.distance, &f.valid),
+            &encoding.distance_exr(w, h, &f.distance, &f.valid),
         )?;
-        write_atomic(&path(FileKind::Instance), &codec::encode_gray16_png(w, h, &f.instance))?;
+        write_atomic(&path(FileKind::Instance), &encoding.gray16_png(w, h, &f.instance))?;
         crate::annotations::write_annotations(
             layout,
-            job.frame,
-            cam,
+            (job.frame, cam),
             (w, h),
             (&f.class, &f.instance),
             &job.moving,
             job.vehicle.ego_body_instance,
+            encoding,
         )?;
         write_atomic(&path(FileKind::Calibration), job.calibrations[i].to_json().as_bytes())?;
         write_atomic(&path(FileKind::VehicleData), &codec::to_json_pretty(&job.vehicle))?;
@@ -534,7 +560,7 @@ fn write_frame(layout: &Layout, job: &Job) -> Result<()> {
             &codec::to_json_pretty(&job.vehicle_previous),
         )?;
         if let Some(flow) = &job.flow {
-            flow.write(layout, job.frame, i, cam, f)?;
+            flow.write(layout, encoding, job.frame, i, cam, f)?;
         }
     }
     Ok(())

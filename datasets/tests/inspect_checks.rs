@@ -89,7 +89,14 @@ fn a_degenerate_render_fails_inspect() {
     .unwrap();
     // The polygon, box and motion files that go with no instance.
     let image = svdist_datasets::layout::image_name(f, cam);
-    let files = svdist_datasets::annotations::encode_files(&image, (w, h), (&void, &vec![0; n]), &[], None);
+    let files = svdist_datasets::annotations::encode_files(
+        &image,
+        (w, h),
+        (&void, &vec![0; n]),
+        &[],
+        None,
+        codec::Encoding::default(),
+    );
     for (kind, bytes) in files.unwrap() {
         std::fs::write(layout.path(kind, f, cam), bytes).unwrap();
     }

@@ -430,3 +430,70 @@ fn ego_body_instance_marks_the_own_car() {
     }
     assert!(body_pixels > 1000, "the rig sees its own car: {body_pixels} pixels");
 }
+
+/// FNV-1a, 64 bits: a digest that stays the same across Rust versions (std's hasher may not).
+fn fnv(hash: &mut u64, bytes: &[u8]) {
+    for &b in bytes {
+        *hash = (*hash ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+}
+
+/// A digest of a dataset's decoded ground truth, image by image: class, instance, distance (bits)
+/// and validity. File bytes may change with the encoding; these may not.
+fn ground_truth_digest(root: &std::path::Path) -> u64 {
+    let data = Dataset::open(root).unwrap();
+    let options = LoadOptions {
+        semantics: true,
+        distance: true,
+        instances: true,
+        ..Default::default()
+    };
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    for entry in data.entries() {
+        let s = data.load(entry, &options).unwrap();
+        fnv(&mut hash, &s.semantics.unwrap().data);
+        let instances = s.instances.unwrap().data;
+        fnv(
+            &mut hash,
+            &instances.iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<_>>(),
+        );
+        let d = s.distance.unwrap();
+        fnv(
+            &mut hash,
+            &d.distance
+                .iter()
+                .flat_map(|v| v.to_bits().to_le_bytes())
+                .collect::<Vec<_>>(),
+        );
+        fnv(&mut hash, &d.valid.iter().map(|&v| v as u8).collect::<Vec<_>>());
+    }
+    hash
+}
+
+/// The tiny preset's ground truth (distance, class, instance, validity of all 36 images), as
+/// lavapipe rendered it before the adaptive colour sampling, texture filtering and faster
+/// encodings (commit 2cd4286): colour and file encodings may change, the ground truth may not.
+/// Another adapter's floating point may differ in the last bit, so the digest is checked on
+/// lavapipe (llvmpipe), the adapter of CPU machines and CI. `SVDIST_DIGEST_OF=DIR` prints the
+/// digest of another dataset, to record a new one on purpose.
+#[test]
+fn ground_truth_is_what_it_was() {
+    const TINY_LAVAPIPE: u64 = 0x7cb9_612b_97e4_fbc1;
+    if let Ok(dir) = std::env::var("SVDIST_DIGEST_OF") {
+        eprintln!(
+            "ground-truth digest of {dir}: {:#018x}",
+            ground_truth_digest(std::path::Path::new(&dir))
+        );
+    }
+    let root = tiny();
+    let digest = ground_truth_digest(root);
+    let renderer = svdist_renderer::Renderer::new(Default::default()).unwrap().adapter();
+    if !renderer.contains("llvmpipe") {
+        eprintln!("adapter {renderer}: the recorded digest is lavapipe's, not compared (this one: {digest:#018x})");
+        return;
+    }
+    assert_eq!(
+        digest, TINY_LAVAPIPE,
+        "the tiny preset's ground truth changed: {digest:#018x}"
+    );
+}

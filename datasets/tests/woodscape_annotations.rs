@@ -218,12 +218,12 @@ fn motion_boxes_and_polygons_are_the_exact_ground_truth() {
     assert_eq!(moving, [driving], "the scene's velocities: only the driving car moves");
     annotations::write_annotations(
         &layout,
-        0,
-        CameraName::FV,
+        (0, CameraName::FV),
         (w, h),
         (&f.class, &f.instance),
         &moving,
         None,
+        codec::Encoding::default(),
     )
     .unwrap();
     let path = |k| layout.path(k, 0, CameraName::FV);

@@ -11,6 +11,7 @@ mod cube;
 mod error;
 mod frame;
 mod gpu;
+mod mip;
 mod renderer;
 mod scene_gpu;
 mod self_check;

@@ -12,7 +12,8 @@ struct Material {
     texel_offset: u32,
     width: u32,
     height: u32,
-    _pad: u32,
+    // Mip levels, stored after level 0 in `texels` (mip.rs).
+    levels: u32,
 }
 @group(0) @binding(3) var<storage, read> materials: array<Material>;
 @group(0) @binding(4) var<storage, read> texels: array<u32>;
@@ -162,12 +163,15 @@ struct Candidates {
     ids: array<vec2<u32>, MAX_CANDIDATES>,
     fill: u32,
     count: u32,
+    // Whether a fill texel of the window shows nothing (sky or void).
+    open: bool,
 }
 
 fn gather(d: vec3<f32>) -> Candidates {
     var c: Candidates;
     c.count = 0u;
     c.fill = 0u;
+    c.open = false;
     let f = face_of(d);
     if (f >= params.face_count) {
         return c;
@@ -185,6 +189,7 @@ fn gather(d: vec3<f32>) -> Candidates {
             for (var x = max(cx - 1, 0); x <= min(cx + 1, last); x++) {
                 let id = textureLoad(visibility, vec2(x, y), i32(f + 6u * layer), 0).xy;
                 if (id.x == 0u) {
+                    c.open = c.open || layer == 0u;
                     continue;
                 }
                 var repeated = false;
@@ -334,52 +339,141 @@ fn wrap(i: i32, n: i32) -> i32 {
     return r;
 }
 
-fn texel(m: Material, x: i32, y: i32) -> vec4<f32> {
-    let w = i32(m.width);
-    let h = i32(m.height);
-    let xi = wrap(x, w);
-    let yi = wrap(y, h);
-    let p = texels[m.texel_offset + u32(yi * w + xi)];
+// One mip level of a material's texture: where its texels start, and its size.
+struct Level {
+    offset: u32,
+    width: i32,
+    height: i32,
+}
+
+// Level k: each side halved k times, at least 1, stored after the levels before it (mip.rs).
+fn level(m: Material, k: u32) -> Level {
+    var offset = m.texel_offset;
+    var w = m.width;
+    var h = m.height;
+    for (var j = 0u; j < k; j++) {
+        offset += w * h;
+        w = max(w >> 1u, 1u);
+        h = max(h >> 1u, 1u);
+    }
+    return Level(offset, i32(w), i32(h));
+}
+
+fn texel(l: Level, x: i32, y: i32) -> vec4<f32> {
+    let xi = wrap(x, l.width);
+    let yi = wrap(y, l.height);
+    let p = texels[l.offset + u32(yi * l.width + xi)];
     return vec4(decode(p & 0xffu), decode((p >> 8u) & 0xffu), decode((p >> 16u) & 0xffu), f32(p >> 24u) / 255.0);
 }
 
 // Bilinear, with repeat wrap, in linear colour; texel centres at ((i + 0.5)/W, (j + 0.5)/H).
-fn sample_texture(m: Material, uv: vec2<f32>) -> vec4<f32> {
-    let x = uv.x * f32(m.width) - 0.5;
-    let y = uv.y * f32(m.height) - 0.5;
+fn sample_level(l: Level, uv: vec2<f32>) -> vec4<f32> {
+    let x = uv.x * f32(l.width) - 0.5;
+    let y = uv.y * f32(l.height) - 0.5;
     let x0 = floor(x);
     let y0 = floor(y);
     let fx = x - x0;
     let fy = y - y0;
     let i = i32(x0);
     let j = i32(y0);
-    let top = mix(texel(m, i, j), texel(m, i + 1, j), fx);
-    let bottom = mix(texel(m, i, j + 1), texel(m, i + 1, j + 1), fx);
+    let top = mix(texel(l, i, j), texel(l, i + 1, j), fx);
+    let bottom = mix(texel(l, i, j + 1), texel(l, i + 1, j + 1), fx);
     return mix(top, bottom, fy);
 }
 
+// Trilinear: between the two levels around `lod` (0 = full resolution).
+fn sample_lod(m: Material, uv: vec2<f32>, lod: f32) -> vec4<f32> {
+    let top = f32(m.levels - 1u);
+    let l = clamp(lod, 0.0, top);
+    let k = floor(l);
+    let near = sample_level(level(m, u32(k)), uv);
+    if (l == k) {
+        return near;
+    }
+    return mix(near, sample_level(level(m, u32(k) + 1u), uv), l - k);
+}
+
+// More trilinear samples along the footprint's long axis than this, and the footprint is blurred
+// across it instead.
+const MAX_ANISOTROPY: f32 = 4.0;
+
+// The texture filtered over a pixel's footprint, given as the change of uv over one pixel step in
+// each image direction (gx, gy): a line of trilinear samples along the footprint's major axis, at
+// the level of its minor axis (the usual anisotropic approximation of the footprint's ellipse).
+fn sample_filtered(m: Material, uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>) -> vec4<f32> {
+    let size = vec2(f32(m.width), f32(m.height));
+    let lx = length(gx * size);
+    let ly = length(gy * size);
+    let major = max(lx, ly);
+    let minor = min(lx, ly);
+    if (major <= 1.0) {
+        // Magnified: a texel covers the footprint, and the point sample is the exact answer.
+        return sample_level(level(m, 0u), uv);
+    }
+    if (!(major < 1e30)) {
+        return sample_lod(m, uv, f32(m.levels));
+    }
+    let n = clamp(ceil(major / max(minor, 1e-20)), 1.0, MAX_ANISOTROPY);
+    let lod = log2(max(major / n, 1e-20));
+    let axis = select(gy, gx, lx >= ly);
+    var c = vec4(0.0);
+    for (var i = 0.0; i < n; i += 1.0) {
+        c += sample_lod(m, uv + axis * ((i + 0.5) / n - 0.5), lod);
+    }
+    return c / n;
+}
+
+fn barycentric(h: Hit) -> vec3<f32> {
+    return vec3(1.0 - h.b1 - h.b2, h.b1, h.b2);
+}
+
 // Linear radiance seen along d: base colour × texture × (ambient + sun·N·L), or the sky.
-fn shade(d: vec3<f32>, hit: Hit) -> vec3<f32> {
+//
+// The texture is filtered over the ray's footprint: (ddx, ddy) step the direction by one pixel
+// (the lens's own ray table, so the footprint is the fisheye's, not a pinhole's), scaled by
+// `scale` (a jittered ray stands for 1/N of the pixel). Where the ray table has no neighbour
+// (ddx or ddy zero), the texture is sampled at full resolution.
+fn shade(d: vec3<f32>, hit: Hit, ddx: vec3<f32>, ddy: vec3<f32>, scale: f32) -> vec3<f32> {
     if (hit.instance == 0u) {
         return params.sky_color.xyz;
     }
     let inst = instances[hit.instance - 1u];
-    let b0 = 1.0 - hit.b1 - hit.b2;
+    let id = vec2(hit.instance, hit.triangle);
+    // The neighbouring rays' crossings of the hit's plane, barycentrics outside it allowed.
+    let hx = plane_hit(id, normalize(d + ddx));
+    let hy = plane_hit(id, normalize(d + ddy));
+    let w = barycentric(hit);
+    let wx = barycentric(hx);
+    let wy = barycentric(hy);
     var uv = vec2(0.0);
+    var uvx = vec2(0.0);
+    var uvy = vec2(0.0);
     var normal = vec3(0.0);
     for (var k = 0u; k < 3u; k++) {
         let index = indices[inst.first_index + 3u * hit.triangle + k];
         let v = vertices[inst.base_vertex + index];
-        let w = select(select(hit.b2, hit.b1, k == 1u), b0, k == 0u);
-        uv += w * vec2(v.u, v.v);
-        normal += w * vec3(v.nx, v.ny, v.nz);
+        let t = vec2(v.u, v.v);
+        uv += w[k] * t;
+        uvx += wx[k] * t;
+        uvy += wy[k] * t;
+        normal += w[k] * vec3(v.nx, v.ny, v.nz);
     }
     var n = normalize((inst.model * vec4(normal, 0.0)).xyz);
     if (dot(n, d) > 0.0) {
         n = -n;
     }
     let m = materials[inst.material];
-    let albedo = m.base_color * sample_texture(m, uv);
+    var texture: vec4<f32>;
+    if (all(ddx == vec3(0.0)) || all(ddy == vec3(0.0))) {
+        texture = sample_level(level(m, 0u), uv);
+    } else if (hx.t > 0.0 && hx.t < 3.0e38 && hy.t > 0.0 && hy.t < 3.0e38) {
+        texture = sample_filtered(m, uv, (uvx - uv) * scale, (uvy - uv) * scale);
+    } else {
+        // A neighbour that misses the plane (past its horizon): the footprint is unbounded, and
+        // the texture's mean is what the pixel sees.
+        texture = sample_lod(m, uv, f32(m.levels));
+    }
+    let albedo = m.base_color * texture;
     let light = params.ambient.xyz + params.sun_color.xyz * max(dot(n, params.sun_direction.xyz), 0.0);
     return albedo.xyz * light;
 }
@@ -409,6 +503,42 @@ fn jittered_ray(u: u32, v: u32, offset: vec2<f32>, centre: vec3<f32>) -> vec3<f3
     return normalize(mix(mix(r00.xyz, r10.xyz, fx), mix(r01.xyz, r11.xyz, fx), fy));
 }
 
+// The change of direction from this pixel's ray to the next one along (du, dv): forward where
+// that pixel has a ray, else backward, mirrored; zero where neither has one.
+fn pixel_step(u: u32, v: u32, du: u32, dv: u32, d: vec3<f32>) -> vec3<f32> {
+    if (u + du < params.width && v + dv < params.height) {
+        let r = ray_at(u + du, v + dv);
+        if (r.w > 0.0) {
+            return r.xyz - d;
+        }
+    }
+    if (u >= du && v >= dv) {
+        let r = ray_at(u - du, v - dv);
+        if (r.w > 0.0) {
+            return d - r.xyz;
+        }
+    }
+    return vec3(0.0);
+}
+
+// Whether everything the cube shows around the pixel is the hit's own instance, with no sky
+// beside it and no edge in front of it (the edge layer is empty there), or nothing at all: then the jittered colour rays
+// meet the surface the centre ray meets, or nothing, and one filtered sample gives the colour.
+fn one_surface(c: Candidates, hit: Hit) -> bool {
+    if (c.count == 0u) {
+        return true;
+    }
+    if (hit.instance == 0u || c.open || c.fill != c.count) {
+        return false;
+    }
+    for (var k = 0u; k < c.count; k++) {
+        if (c.ids[k].x != hit.instance) {
+            return false;
+        }
+    }
+    return true;
+}
+
 @compute @workgroup_size(8, 8)
 fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= params.width || gid.y >= params.height) {
@@ -435,16 +565,21 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
                 atomicAdd(&further_dispatch[0], 1u);
             }
         }
-        if (params.samples <= 1u) {
-            color = shade(d, hit);
+        let ddx = pixel_step(gid.x, gid.y, 1u, 0u, d);
+        let ddy = pixel_step(gid.x, gid.y, 0u, 1u, d);
+        if (params.samples <= 1u || one_surface(candidates, hit)) {
+            // The texture filtered over the footprint is the pixel's colour: the jittered rays
+            // would all meet the same surface.
+            color = shade(d, hit, ddx, ddy, 1.0);
         } else {
+            let scale = inverseSqrt(f32(params.samples));
             for (var k = 0u; k < params.samples; k++) {
                 let dj = jittered_ray(gid.x, gid.y, params.jitter[k].xy, d);
                 var hj = nearest(candidates, dj, false);
                 if (hj.instance == 0u && candidates.count > 0u) {
                     hj = nearest(gather(dj), dj, false);
                 }
-                color += shade(dj, hj);
+                color += shade(dj, hj, ddx, ddy, scale);
             }
             color /= f32(params.samples);
         }

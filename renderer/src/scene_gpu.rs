@@ -40,7 +40,8 @@ pub(crate) struct GpuMaterial {
     pub texel_offset: u32,
     pub width: u32,
     pub height: u32,
-    pub _pad: u32,
+    /// Mip levels after level 0 in the texel buffer ([`crate::mip`]).
+    pub levels: u32,
 }
 
 /// Where each mesh's data starts in the shared buffers.
@@ -117,7 +118,7 @@ impl GpuScene {
         let mut texels: Vec<u8> = Vec::new();
         for tex in &scene.textures {
             texel_offsets.push((texels.len() / 4) as u32);
-            texels.extend_from_slice(&tex.rgba8);
+            texels.extend(crate::mip::chain(tex.width, tex.height, &tex.rgba8));
         }
         let materials: Vec<GpuMaterial> = scene
             .materials
@@ -129,7 +130,7 @@ impl GpuScene {
                     texel_offset: texel_offsets[m.texture],
                     width: tex.width,
                     height: tex.height,
-                    _pad: 0,
+                    levels: crate::mip::level_count(tex.width, tex.height),
                 }
             })
             .collect();

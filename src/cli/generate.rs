@@ -82,8 +82,18 @@ pub fn run(args: &GenerateArgs) -> Result<()> {
     } else {
         String::new()
     };
+    let shares = if report.rendered > 0 {
+        format!(
+            "; rendering {:.1} s, encoding and writing {:.1} s over the encoder threads ({:.0} % of the two)",
+            report.rendering.as_secs_f64(),
+            report.encoding.as_secs_f64(),
+            100.0 * report.encoding_share(),
+        )
+    } else {
+        String::new()
+    };
     eprintln!(
-        "{}: {} frames{part}: {} rendered, {} already complete, in {:.1} s ({:.2} frames/s{})",
+        "{}: {} frames{part}: {} rendered, {} already complete, in {:.1} s ({:.2} frames/s{}){shares}",
         out.display(),
         report.frames,
         report.rendered,

@@ -105,12 +105,12 @@ fn encode_alone(data: &Path, out: &Path) -> Result<(f64, usize)> {
         // Motion is not in the decoded samples: no instance moves (the encoding costs the same).
         svdist_datasets::annotations::write_annotations(
             &layout,
-            frame,
-            cam,
+            (frame, cam),
             (w, h),
             (class, instances),
             &[],
             vehicle.ego_body_instance,
+            codec::Encoding::default(),
         )?;
         write_atomic(&path(FileKind::Calibration), s.calibration.to_json().as_bytes())?;
         write_atomic(&path(FileKind::VehicleData), &codec::to_json_pretty(&vehicle))?;

@@ -61,6 +61,7 @@ pub fn image_files(plan: &Plan, egos: &[SequenceEgo], frame: u64, cam: CameraNam
         (&class, &instance),
         &[],
         ego.body_instance,
+        codec::Encoding::default(),
     )
     .unwrap();
     let mut files = vec![

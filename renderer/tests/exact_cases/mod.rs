@@ -21,6 +21,7 @@ macro_rules! every_case {
             unshaded_texture_shows_its_value_at_the_exact_hit_uv,
             anti_aliasing_blends_only_across_edges,
             sub_texel_poles_and_lane_marks_are_not_missed,
+            filtered_texture_matches_64_supersamples,
         );
     };
 }
@@ -312,20 +313,21 @@ fn encode(c: f64) -> f64 {
         }
 }
 
-pub fn unshaded_texture_shows_its_value_at_the_exact_hit_uv(backends: Backends) {
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let (tw, th) = (16, 12);
-    let texture = Texture {
-        width: tw,
-        height: th,
-        rgba8: (0..tw * th * 4)
+/// A texture of uniform random sRGB texels, opaque.
+fn noise_texture(seed: u64, width: u32, height: u32) -> Texture {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    Texture {
+        width,
+        height,
+        rgba8: (0..width * height * 4)
             .map(|i| if i % 4 == 3 { 255 } else { (rng.next_u32() & 0xff) as u8 })
             .collect(),
-    };
-    let mut scene = Scene::empty();
-    scene.lighting.ambient = [1.0; 3];
-    scene.lighting.sun_color = [0.0; 3];
-    let plane = Mesh::plane(8.0, 6.0);
+    }
+}
+
+/// An unshaded scene of one static, textured road plane.
+fn textured_plane(plane: &Mesh, texture: &Texture) -> Scene {
+    let mut scene = unshaded();
     scene.add_object(
         plane.clone(),
         texture.clone(),
@@ -334,6 +336,21 @@ pub fn unshaded_texture_shows_its_value_at_the_exact_hit_uv(backends: Backends) 
         Motion::Static(Pose::IDENTITY),
         "plane",
     );
+    scene
+}
+
+/// An empty scene lit by ambient light alone, so that a pixel shows its texture's value.
+fn unshaded() -> Scene {
+    let mut scene = Scene::empty();
+    scene.lighting.ambient = [1.0; 3];
+    scene.lighting.sun_color = [0.0; 3];
+    scene
+}
+
+pub fn unshaded_texture_shows_its_value_at_the_exact_hit_uv(backends: Backends) {
+    let texture = noise_texture(5, 16, 12);
+    let plane = Mesh::plane(8.0, 6.0);
+    let scene = textured_plane(&plane, &texture);
     let mut r = renderer(backends, 1);
     let gpu_scene = r.upload(&scene).unwrap();
     let camera = Camera::new(RadialPoly::WOODSCAPE_FRONT)
@@ -373,9 +390,7 @@ pub fn unshaded_texture_shows_its_value_at_the_exact_hit_uv(backends: Backends) 
 }
 
 pub fn anti_aliasing_blends_only_across_edges(backends: Backends) {
-    let mut scene = Scene::empty();
-    scene.lighting.ambient = [1.0; 3];
-    scene.lighting.sun_color = [0.0; 3];
+    let mut scene = unshaded();
     scene.lighting.sky_color = [0.0, 0.0, 1.0];
     scene.add_object(
         Mesh::plane(3.0, 2.0),
@@ -513,4 +528,79 @@ pub fn sub_texel_poles_and_lane_marks_are_not_missed(backends: Backends) {
         wrong.len(),
         &wrong[..wrong.len().min(12)]
     );
+}
+
+/// Texture filtering against a 64-sample reference: a ground plane with a 7.8 cm noise texture,
+/// seen from 1.5 m by a fisheye, so that footprints go from a fraction of a texel under the car
+/// to metres at the horizon. The reference averages 8×8 exact sub-pixel rays per pixel (CPU, f64,
+/// bilinear in linear light). The renderer's pixel must be much nearer that average than a point
+/// sample at the pixel centre is (what the colour of a pixel without filtering is), where the
+/// whole pixel sees the plane.
+pub fn filtered_texture_matches_64_supersamples(backends: Backends) {
+    let texture = noise_texture(9, 64, 64);
+    let mut plane = Mesh::plane(40.0, 40.0);
+    for uv in &mut plane.uvs {
+        *uv = uv.map(|x| x * 8.0);
+    }
+    let scene = textured_plane(&plane, &texture);
+    let camera = Camera::new(RadialPoly::WOODSCAPE_FRONT)
+        .unwrap()
+        .resized(256, 194)
+        .unwrap();
+    let pose = pose_looking(DVec3::new(0.3, -0.2, 1.5), 0.0, 0.35, 0.0);
+    let mut r = renderer(backends, 4);
+    let gpu_scene = r.upload(&scene).unwrap();
+    let frame = &render_one(&mut r, &gpu_scene, &scene, &camera, pose);
+    // Where a ray meets the plane z = 0 (inside its 40 m square), its uv.
+    let uv_at = |d: DVec3| -> Option<DVec2> {
+        let o = pose.translation;
+        if d.z >= 0.0 {
+            return None;
+        }
+        let p = o + d * (-o.z / d.z);
+        (p.x.abs() < 20.0 && p.y.abs() < 20.0).then(|| DVec2::new(p.x / 40.0 + 0.5, 0.5 - p.y / 40.0) * 8.0)
+    };
+    let (mut n, mut err_filtered, mut err_point) = (0usize, 0.0f64, 0.0f64);
+    for v in 0..frame.height {
+        for u in 0..frame.width {
+            let mut sum = [0.0f64; 3];
+            let mut all = true;
+            for k in 0..64 {
+                let offset = DVec2::new((k % 8) as f64 + 0.5, (k / 8) as f64 + 0.5) / 8.0 - 0.5;
+                let Some(uv) = camera
+                    .unproject(DVec2::new(u as f64, v as f64) + offset)
+                    .and_then(|r| uv_at(pose.transform_vector(r)))
+                else {
+                    all = false;
+                    break;
+                };
+                let c = bilinear(&texture, uv);
+                for i in 0..3 {
+                    sum[i] += c[i] / 64.0;
+                }
+            }
+            let Some(centre) = world_ray(&camera, &pose, u, v).and_then(uv_at) else {
+                continue;
+            };
+            if !all {
+                continue;
+            }
+            let point = bilinear(&texture, centre);
+            let got = &frame.rgb[3 * frame.index(u, v)..][..3];
+            for i in 0..3 {
+                let want = encode(sum[i]);
+                err_filtered += (got[i] as f64 - want).abs();
+                err_point += (encode(point[i]) - want).abs();
+            }
+            n += 3;
+        }
+    }
+    let (filtered, point) = (err_filtered / n as f64, err_point / n as f64);
+    eprintln!(
+        "mean |error| against 64 samples over {} px: filtered {filtered:.2}, point sample {point:.2} (of 255)",
+        n / 3
+    );
+    assert!(n / 3 > 10_000, "{} pixels see only the plane", n / 3);
+    assert!(filtered < 0.5 * point, "filtered {filtered}, point sample {point}");
+    assert!(filtered < 5.0, "filtered {filtered} of 255 from the 64-sample mean");
 }
