@@ -29,10 +29,10 @@ fn a_tiny_sweep_runs_end_to_end_and_resumes() {
     let first = svdist(&args);
     assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
 
-    // Two lens counts (4 and online) × three camera inputs × two seeds, each on three test sets.
+    // Two lens counts (4 and online) × four camera inputs × two seeds, each on three test sets.
     let results: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
     let runs = results.as_array().unwrap();
-    assert_eq!(runs.len(), 12);
+    assert_eq!(runs.len(), 16);
     for r in runs {
         let reports = r["reports"].as_array().unwrap();
         assert_eq!(reports.len(), 3);
@@ -46,7 +46,7 @@ fn a_tiny_sweep_runs_end_to_end_and_resumes() {
             );
         }
     }
-    for input in ["none", "ct", "rays"] {
+    for input in ["none", "ct", "ct-paper", "rays"] {
         assert!(out.join("runs/online/seed1").join(input).join("latest.json").exists());
         let config = std::fs::read_to_string(out.join("runs/N004/seed0").join(input).join("config.json")).unwrap();
         assert!(config.contains(&format!("\"camera_input\": \"{input}\"")), "{config}");
@@ -56,7 +56,7 @@ fn a_tiny_sweep_runs_end_to_end_and_resumes() {
         "## Abs Rel on the seen region test set",
         "## Abs Rel on the interpolation test set",
         "## Abs Rel on the extrapolation test set",
-        "| N | none | ct | rays | ct − none | rays − none |",
+        "| N | none | ct | ct-paper | rays | ct − none | ct-paper − none | rays − none |",
         "## All seven metrics",
         "## Abs Rel per camera",
     ] {
@@ -66,7 +66,7 @@ fn a_tiny_sweep_runs_end_to_end_and_resumes() {
     let (w, h) = png_size(&out.join("chart.png"));
     assert!(w > 600 && h > 300, "chart {w}×{h}");
     // Three test sets × two poses, RGB + ground truth + one prediction per camera input.
-    assert_eq!(png_size(&out.join("samples.png")), (64 * 5, 64 * 6));
+    assert_eq!(png_size(&out.join("samples.png")), (64 * 6, 64 * 6));
 
     // Run again: everything is on disk, nothing is trained again, and the numbers are the same.
     let again = svdist(&args);

@@ -79,3 +79,56 @@ fn pinhole_tensor_is_atan_of_cc_over_f_at_any_resolution() {
     ));
     assert_eq!(small.at(NC_X, 319, 0), 1.0);
 }
+
+/// θ with 339.749θ − 31.988θ² + 48.275θ³ − 7.201θ⁴ = ρ (WoodScape's front lens), by bisection.
+fn woodscape_theta(rho: f64) -> f64 {
+    let poly = |t: f64| 339.749 * t - 31.988 * t * t + 48.275 * t.powi(3) - 7.201 * t.powi(4);
+    let (mut lo, mut hi) = (0.0, 2.5);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if poly(mid) < rho { lo = mid } else { hi = mid }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The paper's C_t (`CameraTensor::paper`): at (w+1)×(h+1) its maps are the paper's samples
+/// j − c_x over j = 0..w exactly, with c_x in the paper's 0..w convention (svdist's pixel-centre
+/// c_x + ½); the angle maps are the non-negative θ at ρ = |cc| along each axis, the aspect ratio
+/// left out of a_y; and a feature map at 1/16 of the input still holds input pixels.
+#[test]
+fn paper_tensor_follows_the_papers_equations() {
+    let lens = RadialPoly {
+        cx_offset: 0.5,
+        cy_offset: 0.5,
+        aspect_ratio: 1.1,
+        ..RadialPoly::WOODSCAPE_FRONT
+    };
+    let cam = Camera::new(lens).unwrap();
+    assert_eq!(cam.principal_point(), DVec2::new(640.0, 483.0));
+    let t = CameraTensor::paper(&cam, 1281, 967);
+    assert!(close(t.at(CC_X, 0, 5), -640.5, 1e-4));
+    assert!(close(t.at(CC_X, 1280, 5), 639.5, 1e-4));
+    assert!(close(t.at(CC_Y, 5, 0), -483.5, 1e-4));
+    assert!(close(t.at(CC_Y, 5, 966), 482.5, 1e-4));
+    assert!(close(t.at(NC_X, 0, 5), -1.0, 1e-6) && close(t.at(NC_X, 1280, 5), 1.0, 1e-6));
+    assert!(close(t.at(NC_Y, 5, 0), -1.0, 1e-6) && close(t.at(NC_Y, 5, 966), 1.0, 1e-6));
+    for (u, rho) in [(0, 640.5), (640, 0.5), (1280, 639.5)] {
+        assert!(
+            close(t.at(A_X, u, 7), woodscape_theta(rho), 1e-5),
+            "a_x at {u}: {}",
+            t.at(A_X, u, 7)
+        );
+    }
+    // ρ = |cc_y| as the paper sets it (x_I = 0, y_I = cc_y), not divided by the aspect ratio.
+    assert!(close(t.at(A_Y, 9, 0), woodscape_theta(483.5), 1e-5));
+    assert!((0..t.data.len() / 6).all(|i| t.channel(A_X)[i] >= 0.0 && t.channel(A_Y)[i] >= 0.0));
+
+    // 80×60 (1/16): bilinear with half-pixel centres from the 1281-sample map: still pixels of
+    // the 1280-wide input, from about −632 to 632, where svdist's own C_t would span ±2.5.
+    let small = CameraTensor::paper(&cam, 80, 60);
+    for u in 0..80 {
+        let src = ((u as f64 + 0.5) * 1281.0 / 80.0 - 0.5).clamp(0.0, 1280.0);
+        assert!(close(small.at(CC_X, u, 3), src - 640.5, 1e-3), "cc_x at {u}");
+    }
+    assert!(small.at(CC_X, 0, 0) < -630.0 && small.at(CC_X, 79, 0) > 630.0);
+}

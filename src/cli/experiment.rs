@@ -11,7 +11,7 @@ use super::objective::ObjectiveArgs;
 pub enum ExperimentCommand {
     /// Train with and without C_t on the train lenses, test on seen and unseen lenses, report.
     Generalisation(GeneralisationArgs),
-    /// Camera input (none, ct, rays) × number of training lenses (N, and online) × seeds, tested
+    /// Camera input (none, ct, ct-paper, rays) × number of training lenses (N, and online) × seeds, tested
     /// on the training region, an interpolation band and an extrapolation shell of lens space.
     LensDiversity(LensDiversityArgs),
 }

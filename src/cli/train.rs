@@ -18,6 +18,8 @@ pub enum CameraInputArg {
     None,
     /// The camera geometry tensor C_t.
     Ct,
+    /// C_t exactly as the paper defines it (one map at the input size, resized to each scale).
+    CtPaper,
     /// The exact unit ray of each pixel.
     Rays,
 }
@@ -27,6 +29,7 @@ impl From<CameraInputArg> for CameraInput {
         match c {
             CameraInputArg::None => CameraInput::None,
             CameraInputArg::Ct => CameraInput::Ct,
+            CameraInputArg::CtPaper => CameraInput::CtPaper,
             CameraInputArg::Rays => CameraInput::Rays,
         }
     }

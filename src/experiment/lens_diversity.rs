@@ -5,7 +5,7 @@
 //! band inside it that training never draws from, and an extrapolation shell outside it. The
 //! sweep trains on N distinct lenses of the training region (each N a dataset on disk, the
 //! same scenes for every N, the lenses of a smaller N a subset of a larger one's) and online (a
-//! fresh lens for every image), × camera input (none, ct, rays) × seeds. For each (N, seed) every
+//! fresh lens for every image), × camera input (none, ct, ct-paper, rays) × seeds. For each (N, seed) every
 //! camera input gets the same steps, data order and initial weights. Every run is evaluated on
 //! three fixed test sets that share their scenes and instants and differ in their lenses only:
 //! fresh lenses of the training region ("seen" region), of the interpolation band, and of the

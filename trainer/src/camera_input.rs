@@ -1,7 +1,10 @@
 //! What the network is told about the camera, at every pixel and every scale it needs (the
 //! stem, every encoder stage, every decoder skip):
 //!
-//! - `ct`: the camera geometry tensor C_t of SVDistNet (`svdist_camera::tensor`);
+//! - `ct`: the camera geometry tensor C_t of SVDistNet (`svdist_camera::tensor`), as svdist
+//!   computes it: every scale from the calibration scaled exactly to it;
+//! - `ct-paper`: C_t exactly as the paper defines it ([`CameraTensor::paper`]): one map at the
+//!   input size, resized to each scale, in input pixels;
 //! - `rays`: the exact unit ray of each pixel in the camera frame, from the calibration's
 //!   un-projection (how UniDepth-style networks condition on the camera), in the first three of
 //!   the six channels, the rest zero;
@@ -33,24 +36,32 @@ pub type CameraTensors = [Tensor<4>; SCALES];
 pub type CameraChannels = [Vec<f32>; SCALES];
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum CameraInput {
     /// Zeros: the network is told nothing about the lens.
     None,
     /// The camera geometry tensor C_t.
     #[default]
     Ct,
+    /// C_t as the paper defines it.
+    CtPaper,
     /// The unit ray of each pixel.
     Rays,
 }
 
 impl CameraInput {
-    pub const ALL: [CameraInput; 3] = [CameraInput::None, CameraInput::Ct, CameraInput::Rays];
+    pub const ALL: [CameraInput; 4] = [
+        CameraInput::None,
+        CameraInput::Ct,
+        CameraInput::CtPaper,
+        CameraInput::Rays,
+    ];
 
     pub fn as_str(self) -> &'static str {
         match self {
             CameraInput::None => "none",
             CameraInput::Ct => "ct",
+            CameraInput::CtPaper => "ct-paper",
             CameraInput::Rays => "rays",
         }
     }
@@ -59,7 +70,7 @@ impl CameraInput {
     pub fn informative_channels(self) -> usize {
         match self {
             CameraInput::None => 0,
-            CameraInput::Ct => CT_CHANNELS,
+            CameraInput::Ct | CameraInput::CtPaper => CT_CHANNELS,
             CameraInput::Rays => svdist_camera::tensor::RAY_CHANNELS.len(),
         }
     }
@@ -77,7 +88,7 @@ impl std::str::FromStr for CameraInput {
         CameraInput::ALL
             .into_iter()
             .find(|c| c.as_str() == s)
-            .ok_or_else(|| format!("unknown camera input `{s}`; expected none, ct or rays"))
+            .ok_or_else(|| format!("unknown camera input `{s}`; expected none, ct, ct-paper or rays"))
     }
 }
 
@@ -92,6 +103,7 @@ pub fn camera_channels(camera: &Camera, input: CameraInput) -> Result<CameraChan
         *slot = match input {
             CameraInput::None => vec![0.0; CT_CHANNELS * plane],
             CameraInput::Ct => CameraTensor::at_size(camera, sw, sh)?.data,
+            CameraInput::CtPaper => CameraTensor::paper(camera, sw, sh).data,
             CameraInput::Rays => {
                 let scaled = camera.resized(sw, sh)?;
                 let mut data = ray_channels(&scaled);
@@ -158,6 +170,11 @@ mod tests {
         for c in CameraInput::ALL {
             assert_eq!(c.as_str().parse::<CameraInput>().unwrap(), c);
         }
-        assert!("rgb".parse::<CameraInput>().unwrap_err().contains("none, ct or rays"));
+        assert!(
+            "rgb"
+                .parse::<CameraInput>()
+                .unwrap_err()
+                .contains("none, ct, ct-paper or rays")
+        );
     }
 }

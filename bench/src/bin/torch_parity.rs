@@ -37,7 +37,7 @@ struct Args {
     /// Blocks per encoder stage, e.g. 1,1,1,1.
     #[arg(long, value_delimiter = ',', default_values_t = [2, 1, 1, 1])]
     blocks: Vec<usize>,
-    /// none, ct or rays.
+    /// none, ct, ct-paper or rays.
     #[arg(long, default_value = "ct")]
     camera_input: CameraInput,
     /// A semantic decoder too (without guidance: the PyTorch mirror has no pixel-adaptive
