@@ -1,0 +1,23 @@
+#!/bin/bash
+# Self-supervised learning on the default textures, rendered before (base: commit 2cd4286, point-
+# sampled textures) and after texture filtering (new), as issue 18 measured it: the default preset,
+# one sequence of three frames at 512×386 (8 train images), 300 steps of self-supervised training
+# with the ground-truth poses at 256×192, batch 4, base width 16; Abs Rel on the train split,
+# median-scaled and metric. Resumable: rerun it after a kill.
+#   BASE_SVDIST=/path/to/svdist-2cd4286 docs/results/texture-filtering/run.sh [WORK_DIR]
+set -e
+svdist="${SVDIST:-$PWD/target/release/svdist}"
+base="${BASE_SVDIST:?the svdist binary of commit 2cd4286}"
+out="$PWD/docs/results/texture-filtering"
+work="${1:-$PWD/experiments/texture-filtering}"
+mkdir -p "$work" && cd "$work"
+export NODEVICE_SELECT=1
+for b in new base; do
+  bin="$base"; [ $b = new ] && bin="$svdist"
+  [ -f data_$b/manifest.json ] || "$bin" generate --out data_$b --sequences 1 --frames 3 --resolution 512x386 --quiet
+  resume=(); [ -f run_$b/latest.json ] && resume=(--resume)
+  "$svdist" train --data data_$b --out run_$b --mode self-supervised --pose gt --steps 300 --batch-size 4 \
+    --size 256x192 --base-channels 16 "${resume[@]}"
+  "$svdist" eval --run run_$b --data data_$b --split train --median-scaling --out "$out/eval_$b.json"
+  "$svdist" eval --run run_$b --data data_$b --split train --out "$out/eval_metric_$b.json"
+done
