@@ -69,6 +69,10 @@ pub struct ObjectiveArgs {
     pub semantic: bool,
     #[arg(long, value_enum)]
     pub encoder: Option<EncoderArg>,
+    /// Self-supervised: levels of the photometric image pyramid (1: the image alone; each level
+    /// compares the images again after a box blur of doubling width).
+    #[arg(long)]
+    pub pyramid: Option<usize>,
 }
 
 impl ObjectiveArgs {
@@ -85,6 +89,9 @@ impl ObjectiveArgs {
         }
         if let Some(e) = self.encoder {
             config.model.encoder = e.into();
+        }
+        if let Some(n) = self.pyramid {
+            config.self_supervised.pyramid = n;
         }
     }
 }

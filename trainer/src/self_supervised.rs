@@ -19,6 +19,7 @@ use crate::data::{Batch, Item, SourceBatch, source_batch};
 use crate::dynamic_mask::mu_t;
 use crate::error::TrainError;
 use crate::losses::cross_entropy::cross_entropy;
+use crate::losses::pyramid::blurred;
 use crate::losses::{
     ReconstructionConfig, RobustLoss, RobustLossConfig, Source, UncertaintyWeighting, UncertaintyWeightingConfig,
     distance_consistency, edge_aware_smoothness, log_l1, reconstruction_loss, unit_range,
@@ -26,7 +27,7 @@ use crate::losses::{
 use crate::model::{DistanceNet, ModelConfig};
 use crate::pose::{PoseNet, scale_translation};
 use crate::projection::{LensTensor, back_project, rays};
-use crate::view_synthesis::{synthesise, transform, warp_nearest};
+use crate::view_synthesis::{synthesise, transform, warp, warp_nearest};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -71,7 +72,18 @@ pub struct SelfSupervisedConfig {
     pub pose_base_channels: usize,
     /// The weight of the supervised term in `hybrid` mode.
     pub supervised_weight: f64,
+    /// Levels of the photometric image pyramid ([`crate::losses::pyramid`]): L_r is the mean of
+    /// the reconstruction loss at each level; 1 (the default) is the image alone.
+    #[serde(skip_serializing_if = "is_one")]
+    pub pyramid: usize,
 }
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
+}
+
+/// Most pyramid levels: level 4 blurs with a 31-pixel box, past what a 64-pixel image holds.
+pub const MAX_PYRAMID: usize = 4;
 
 impl Default for SelfSupervisedConfig {
     fn default() -> Self {
@@ -87,6 +99,7 @@ impl Default for SelfSupervisedConfig {
             dynamic_classes: crate::dynamic_mask::S_DC.to_vec(),
             pose_base_channels: 16,
             supervised_weight: 1.0,
+            pyramid: 1,
         }
     }
 }
@@ -119,6 +132,12 @@ impl SelfSupervisedConfig {
             if !(w.is_finite() && w >= 0.0) {
                 return Err(format!("`self_supervised.{key}` = {w}: must be a number ≥ 0"));
             }
+        }
+        if !(1..=MAX_PYRAMID).contains(&self.pyramid) {
+            return Err(format!(
+                "`self_supervised.pyramid` = {}: must be between 1 and {MAX_PYRAMID}",
+                self.pyramid
+            ));
         }
         if self.pose_base_channels == 0 || self.pose_base_channels > crate::model::MAX_BASE_CHANNELS {
             return Err(format!(
@@ -301,7 +320,8 @@ fn photometric_terms(
     }
     let dynamic = logits.filter(|_| dynamic_mask_on(cx.seed, cx.step, ss.dynamic_mask_fraction));
     let m_t = dynamic.map(|l| labels_of(l.detach()));
-    let mut rec_sources = Vec::new();
+    let levels = ss.pyramid;
+    let mut rec_sources: Vec<Vec<Source>> = (0..levels).map(|_| Vec::new()).collect();
     let mut consistency = Vec::new();
     for source in &sources {
         let (rotation, translation) = relative_pose(trainable, batch, source, ss.pose)?;
@@ -337,22 +357,38 @@ fn photometric_terms(
                 ));
             }
         }
-        rec_sources.push(Source {
+        let unwarped = unit_range(source.image.clone());
+        for (level, sources) in rec_sources.iter_mut().enumerate().skip(1) {
+            let band = blurred(unwarped.clone(), level);
+            sources.push(Source {
+                warped: warp(band.clone(), synth.grid.clone()),
+                unwarped: band,
+                valid: valid.clone(),
+            });
+        }
+        rec_sources[0].push(Source {
             warped: synth.image,
-            unwarped: unit_range(source.image.clone()),
+            unwarped,
             valid,
         });
     }
-    let rec = reconstruction_loss(
-        &ReconstructionConfig::new()
-            .with_tau(ss.tau)
-            .with_auto_mask(ss.auto_mask),
-        &trainable.robust,
-        target.clone(),
-        &rec_sources,
-    );
+    let config = ReconstructionConfig::new()
+        .with_tau(ss.tau)
+        .with_auto_mask(ss.auto_mask);
+    let per_level: Vec<Tensor<1>> = rec_sources
+        .iter()
+        .enumerate()
+        .map(|(level, sources)| {
+            reconstruction_loss(&config, &trainable.robust, blurred(target.clone(), level), sources).loss
+        })
+        .collect();
+    let photometric = if levels == 1 {
+        per_level.into_iter().next().expect("one level")
+    } else {
+        Tensor::cat(per_level, 0).mean()
+    };
     let mut terms = vec![
-        ("photometric", rec.loss, 1.0),
+        ("photometric", photometric, 1.0),
         ("smoothness", edge_aware_smoothness(distance, target), ss.smoothness),
     ];
     if !consistency.is_empty() {
@@ -370,6 +406,21 @@ fn photometric_terms(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_pyramid_is_bounded_and_left_out_of_configs_at_its_default() {
+        for (n, ok) in [(0, false), (1, true), (4, true), (5, false)] {
+            let c = SelfSupervisedConfig {
+                pyramid: n,
+                ..Default::default()
+            };
+            assert_eq!(c.check().is_ok(), ok, "pyramid {n}: {:?}", c.check());
+        }
+        let text = serde_json::to_string(&SelfSupervisedConfig::default()).unwrap();
+        assert!(!text.contains("pyramid"), "{text}");
+        let three: SelfSupervisedConfig = serde_json::from_str(r#"{"pyramid": 3}"#).unwrap();
+        assert_eq!(three.pyramid, 3);
+    }
 
     #[test]
     fn the_dynamic_mask_is_drawn_in_about_its_fraction_of_steps() {

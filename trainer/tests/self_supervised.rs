@@ -256,3 +256,25 @@ fn woodscape_fixture_trains_with_the_pose_network_and_refuses_what_it_cannot() {
     assert!(err.contains("WoodScape") && err.contains("no distance"), "{err}");
     eprintln!("WoodScape fixture: {:.1} s", started.elapsed().as_secs_f64());
 }
+
+/// The photometric image pyramid: the same first step (same seed, data, weights) gives another,
+/// finite photometric loss with three levels than with the image alone, and training goes on.
+#[test]
+fn a_photometric_pyramid_trains_and_changes_the_loss() {
+    let data = woodscape_fixture();
+    let _serial = serial();
+    let device = Device::flex();
+    let first_photometric = |pyramid: usize| {
+        let run = tempfile::tempdir().unwrap();
+        let mut config = self_supervised(2, PoseSource::Net);
+        config.self_supervised.pyramid = pyramid;
+        train(data, run.path(), &config, false, &device).unwrap();
+        let lines = log(run.path());
+        assert_eq!(lines.len(), 2);
+        lines[0]["photometric"].as_f64().expect("a photometric term")
+    };
+    let (one, three) = (first_photometric(1), first_photometric(3));
+    eprintln!("first-step photometric loss: {one} alone, {three} with three levels");
+    assert!(one.is_finite() && three.is_finite() && three > 0.0);
+    assert!((one - three).abs() > 1e-6 * one, "the pyramid changed nothing: {one}");
+}

@@ -11,6 +11,7 @@
 
 pub mod cross_entropy;
 pub mod distance_consistency;
+pub mod pyramid;
 pub mod reconstruction;
 pub mod robust;
 pub mod smoothness;
