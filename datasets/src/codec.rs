@@ -459,4 +459,43 @@ mod tests {
         assert_eq!(png_header(&png16, p).unwrap(), (w, h, image::ColorType::L16));
         assert!(decode_png(&png16[..png16.len() / 2], p).is_err());
     }
+
+    /// Every `[encoding]` is lossless: the same samples come back from every PNG and EXR setting,
+    /// including distances that need every bit of a float.
+    #[test]
+    fn every_encoding_decodes_to_the_same_samples() {
+        let p = Path::new("x");
+        let (w, h) = (37u32, 21u32);
+        let n = (w * h) as usize;
+        let distance: Vec<f32> = (0..n)
+            .map(|i| {
+                if i % 7 == 0 {
+                    0.0
+                } else {
+                    f32::from_bits(0x3f80_0000 + (i as u32).wrapping_mul(2_654_435_761) % 0x0100_0000)
+                }
+            })
+            .collect();
+        let valid: Vec<bool> = (0..n).map(|i| i % 7 != 0).collect();
+        let rgb: Vec<u8> = (0..3 * n).map(|i| (i * 131 % 251) as u8).collect();
+        let ids: Vec<u16> = (0..n).map(|i| (i * 4001 % 65521) as u16).collect();
+        for png in PngCompression::ALL {
+            for exr in ExrCompression::ALL {
+                let e = Encoding { png, exr };
+                let d = decode_distance_exr(&e.distance_exr(w, h, &distance, &valid), p).unwrap();
+                assert_eq!(
+                    (d.distance.as_slice(), d.valid.as_slice()),
+                    (distance.as_slice(), valid.as_slice()),
+                    "{e:?}"
+                );
+                let back = decode_png(&e.rgb_png(w, h, &rgb), p).unwrap().into_rgb8().into_raw();
+                assert_eq!(back, rgb, "{e:?}");
+                let back = decode_png(&e.gray16_png(w, h, &ids), p)
+                    .unwrap()
+                    .into_luma16()
+                    .into_raw();
+                assert_eq!(back, ids, "{e:?}");
+            }
+        }
+    }
 }

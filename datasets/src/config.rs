@@ -937,6 +937,24 @@ mod tests {
     }
 
     #[test]
+    fn the_encoding_is_read_named_and_left_out_of_the_manifest_at_its_default() {
+        let e = refusal("[encoding]\npng = \"fastest\"");
+        assert!(e.contains("`encoding.png`") && e.contains("`fast`"), "{e}");
+        let c = GenerateConfig::preset(Preset::Tiny);
+        assert_eq!(c.encoding, Encoding::default());
+        let json = serde_json::to_string(&c).unwrap();
+        assert!(!json.contains("encoding"), "{json}");
+        let zip = GenerateConfig {
+            encoding: Encoding {
+                exr: crate::codec::ExrCompression::Zip16,
+                ..Encoding::default()
+            },
+            ..c
+        };
+        assert!(serde_json::to_string(&zip).unwrap().contains("\"exr\":\"zip16\""));
+    }
+
+    #[test]
     fn a_bad_scene_override_names_the_dataset_config_key() {
         let e = refusal("[scene.parking-lot]\nduration = \"long\"");
         assert!(
