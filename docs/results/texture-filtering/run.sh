@@ -21,3 +21,25 @@ for b in new base; do
   "$svdist" eval --run run_$b --data data_$b --split train --median-scaling --out "$out/eval_$b.json"
   "$svdist" eval --run run_$b --data data_$b --split train --out "$out/eval_metric_$b.json"
 done
+
+# The objective on the filtered images: the robust loss's scale c and the photometric pyramid
+# (self_supervised.robust_scale, .pyramid), each run from the new run's own config with one change.
+variant() { # name, python expression editing the dict `c`
+  python3 - "$1" "$2" <<'PY'
+import json, sys
+name, edit = sys.argv[1], sys.argv[2]
+c = json.load(open("run_new/config.json"))["train"]
+exec(edit)
+json.dump(c, open(f"config_{name}.json", "w"), indent=2)
+PY
+  resume=(); [ -f run_$1/latest.json ] && resume=(--resume)
+  "$svdist" train --data data_new --out run_$1 --config config_$1.json "${resume[@]}"
+  "$svdist" eval --run run_$1 --data data_new --split train --median-scaling --out "$out/eval_$1.json"
+  "$svdist" eval --run run_$1 --data data_new --split train --out "$out/eval_metric_$1.json"
+}
+variant c0.3 'c["self_supervised"]["robust_scale"] = 0.3'
+variant c0.03 'c["self_supervised"]["robust_scale"] = 0.03'
+variant c0.01 'c["self_supervised"]["robust_scale"] = 0.01'
+variant p3 'c["self_supervised"]["pyramid"] = 3'
+variant c0.03_p3 'c["self_supervised"]["robust_scale"] = 0.03; c["self_supervised"]["pyramid"] = 3'
+variant c0.03_p3_s1 'c["self_supervised"]["robust_scale"] = 0.03; c["self_supervised"]["pyramid"] = 3; c["seed"] = 1'
