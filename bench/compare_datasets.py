@@ -37,11 +37,12 @@ def exr_channels(path):
     header = f.header()
     dw = header["dataWindow"]
     size = (dw.max.y - dw.min.y + 1, dw.max.x - dw.min.x + 1)
-    out = {}
-    for name in sorted(header["channels"]):
-        out[name] = np.frombuffer(f.channel(name), dtype=np.uint32 if header["channels"][name].type.v == 0 else
-                                  (np.float16 if header["channels"][name].type.v == 1 else np.float32)).reshape(size)
-    return out
+    # OpenEXR's pixel types: 0 UINT, 1 HALF, 2 FLOAT.
+    dtypes = {0: np.uint32, 1: np.float16, 2: np.float32}
+    return {
+        name: np.frombuffer(f.channel(name), dtype=dtypes[header["channels"][name].type.v]).reshape(size)
+        for name in sorted(header["channels"])
+    }
 
 
 def is_rgb(rel):

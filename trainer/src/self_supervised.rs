@@ -82,7 +82,8 @@ fn is_one(n: &usize) -> bool {
     *n == 1
 }
 
-/// Most pyramid levels: level 4 blurs with a 31-pixel box, past what a 64-pixel image holds.
+/// Most pyramid levels (0 to 3): level 3 blurs with a 15-pixel box, about what a 64-pixel-wide
+/// network input still holds (its reflection padding needs more than 7 pixels a side).
 pub const MAX_PYRAMID: usize = 4;
 
 impl Default for SelfSupervisedConfig {

@@ -25,6 +25,10 @@ struct Args {
     out: PathBuf,
 }
 
+fn class(x: &svdist_datasets::reader::Sample) -> &[u8] {
+    &x.semantics.as_ref().expect("loaded").data
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -67,13 +71,13 @@ fn main() -> Result<()> {
             png,
             ..Encoding::default()
         };
-        let class = |x: &svdist_datasets::reader::Sample| x.semantics.as_ref().expect("loaded").data.clone();
+
         let (rgb_s, rgb_b) = time(&|| samples.iter().map(|x| e.rgb_png(w, h, &x.image.data).len()).sum());
-        let (gray_s, gray_b) = time(&|| samples.iter().map(|x| e.gray8_png(w, h, &class(x)).len()).sum());
+        let (gray_s, gray_b) = time(&|| samples.iter().map(|x| e.gray8_png(w, h, class(x)).len()).sum());
         let (labels_s, labels_b) = time(&|| {
             samples
                 .iter()
-                .map(|x| e.rgb_png(w, h, &codec::rgb_labels(&class(x))).len())
+                .map(|x| e.rgb_png(w, h, &codec::rgb_labels(class(x))).len())
                 .sum()
         });
         let (instance_s, instance_b) = time(&|| {
