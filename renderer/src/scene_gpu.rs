@@ -114,6 +114,12 @@ impl GpuScene {
             indices.extend_from_slice(&mesh.indices);
             adjacency.extend(triangle_neighbours(&mesh.positions, &mesh.indices));
         }
+        // The mip chains index every texel: a texture whose bytes do not match its size is an
+        // error here, not a panic.
+        for (i, tex) in scene.textures.iter().enumerate() {
+            tex.validate()
+                .map_err(|e| RenderError::Scene(format!("texture {i}: {e}")))?;
+        }
         let mut texel_offsets = Vec::with_capacity(scene.textures.len());
         let mut texels: Vec<u8> = Vec::new();
         for tex in &scene.textures {
