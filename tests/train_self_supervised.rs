@@ -7,20 +7,44 @@ mod common;
 mod trainer_common;
 
 use std::path::Path;
+use std::sync::OnceLock;
 
 use burn::prelude::Device;
-use common::tiny_dataset as tiny;
-use svdist_datasets::Split;
+use common::{scratch, tiny_dataset as tiny};
+use svdist_datasets::{GenerateConfig, GenerateOptions, Preset, Split, generate};
 use svdist_trainer::eval::evaluate;
 use svdist_trainer::self_supervised::PoseSource;
 use svdist_trainer::training::{TrainConfig, train};
 use trainer_common::{log, self_supervised, serial};
 
-/// Abs Rel on the train split of the tiny dataset.
-fn abs_rel(run: &Path) -> f64 {
-    let report = evaluate(run, tiny(), Split::Train, false, &Device::flex()).unwrap();
+/// Abs Rel on the train split of `data`, metric or median-scaled.
+fn abs_rel_of(run: &Path, data: &Path, median_scaling: bool) -> f64 {
+    let report = evaluate(run, data, Split::Train, median_scaling, &Device::flex()).unwrap();
     assert!(report.overall.images > 0, "{report:?}");
     report.overall.abs_rel
+}
+
+/// Abs Rel on the train split of the tiny dataset.
+fn abs_rel(run: &Path) -> f64 {
+    abs_rel_of(run, tiny(), false)
+}
+
+/// The tiny preset's train sequence (three frames × four cameras, 320×242) with the default
+/// preset's texture sizes, 256 px for assets and facades and 512 px for the ground: detail at the
+/// scale of a pixel, which issue 18 found a single-scale photometric loss cannot learn from.
+fn default_textures() -> &'static Path {
+    static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = scratch("default-textures");
+        let toml = "sequences = 1\n\
+                    [scene.parking-lot]\ntexture_size = 256\nground_texture_size = 512\n\
+                    [scene.street]\ntexture_size = 256\nground_texture_size = 512\n";
+        let config = GenerateConfig::from_toml_str(Preset::Tiny, toml, "default-textures.toml").unwrap();
+        let report = generate(&config, &GenerateOptions::new(dir.path())).expect("the dataset renders");
+        assert_eq!(report.rendered, 3);
+        dir
+    })
+    .path()
 }
 
 /// The tiny preset's train split: one sequence of three frames × four cameras.
@@ -89,6 +113,39 @@ fn self_supervised_training_lowers_the_photometric_loss_and_abs_rel() {
     assert!(
         after * 3.0 < before,
         "Abs Rel {after} after training, {before} untrained"
+    );
+}
+
+/// With the default objective (c = 0.03, three pyramid levels), self-supervised training learns
+/// the default textures' scenes: median-scaled Abs Rel on the train split falls below 0.3, the
+/// bound issue 18 set, from about 0.9 untrained. The objective before it (c = 0.1, the image
+/// alone) stayed at 0.52 on the same data and budget.
+///
+/// Measured (200 steps at 1e-3, 128×96, base width 8, batch 2; 8 train images, the ground-truth
+/// poses): median-scaled Abs Rel 0.219 with seed 0 (seeds 1 and 2: docs/RESULTS.md).
+#[test]
+fn self_supervised_training_learns_on_the_default_textures() {
+    const STEPS: usize = 200;
+    let data = default_textures();
+    let _serial = serial();
+    let device = Device::flex();
+    let started = std::time::Instant::now();
+    let run = tempfile::tempdir().unwrap();
+    let config = TrainConfig {
+        learning_rate: 1e-3,
+        final_learning_rate: 1e-3,
+        drop_at: 1.0,
+        log_every: 10,
+        ..self_supervised(STEPS, PoseSource::Gt)
+    };
+    assert_eq!((config.self_supervised.robust_scale, config.self_supervised.pyramid), (0.03, 3));
+    train(data, run.path(), &config, false, &device).unwrap();
+    let seconds = started.elapsed().as_secs_f64();
+    let median_scaled = abs_rel_of(run.path(), data, true);
+    eprintln!("default textures: {STEPS} steps in {seconds:.1} s; median-scaled Abs Rel {median_scaled:.3}");
+    assert!(
+        median_scaled < 0.3,
+        "median-scaled Abs Rel {median_scaled} on the default textures after {STEPS} steps"
     );
 }
 

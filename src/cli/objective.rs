@@ -69,8 +69,8 @@ pub struct ObjectiveArgs {
     pub semantic: bool,
     #[arg(long, value_enum)]
     pub encoder: Option<EncoderArg>,
-    /// Self-supervised: levels of the photometric image pyramid (1: the image alone; each level
-    /// compares the images again after a box blur of doubling width).
+    /// Self-supervised: levels of the photometric image pyramid (default 3; 1: the image alone;
+    /// each level compares the images again after a box blur of doubling width).
     #[arg(long)]
     pub pyramid: Option<usize>,
 }

@@ -27,7 +27,7 @@ use crate::losses::{
 use crate::model::{DistanceNet, ModelConfig};
 use crate::pose::{PoseNet, scale_translation};
 use crate::projection::{LensTensor, back_project, rays};
-use crate::view_synthesis::{synthesise, transform, warp, warp_nearest};
+use crate::view_synthesis::{synthesise, transform, warp_nearest};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -55,9 +55,13 @@ pub struct SelfSupervisedConfig {
     pub pose: PoseSource,
     /// τ of the reconstruction loss.
     pub tau: f64,
-    /// Barron's α and c (fixed: see `losses::robust`).
+    /// Barron's α and c: α fixed, c fixed unless learned (see `losses::robust`).
     pub robust_alpha: f64,
     pub robust_scale: f64,
+    /// Learn c from `robust_scale` with the negative log-likelihood's log c term, as the paper
+    /// allows; the log then records c as `robust_scale`.
+    #[serde(skip_serializing_if = "is_false")]
+    pub learn_robust_scale: bool,
     pub auto_mask: bool,
     /// β, the weight of edge-aware smoothness.
     pub smoothness: f64,
@@ -73,13 +77,13 @@ pub struct SelfSupervisedConfig {
     /// The weight of the supervised term in `hybrid` mode.
     pub supervised_weight: f64,
     /// Levels of the photometric image pyramid ([`crate::losses::pyramid`]): L_r is the mean of
-    /// the reconstruction loss at each level; 1 (the default) is the image alone.
-    #[serde(skip_serializing_if = "is_one")]
+    /// the reconstruction loss at each level; 1 is the image alone. A run config written before
+    /// the key existed means 1 ([`legacy_run_config`]).
     pub pyramid: usize,
 }
 
-fn is_one(n: &usize) -> bool {
-    *n == 1
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 /// Most pyramid levels (0 to 3): level 3 blurs with a 15-pixel box, about what a 64-pixel-wide
@@ -92,7 +96,10 @@ impl Default for SelfSupervisedConfig {
             pose: PoseSource::Net,
             tau: 0.85,
             robust_alpha: 1.0,
-            robust_scale: 0.1,
+            // c = 0.03 with three pyramid levels: the pair that learns on the default scenes'
+            // textures, where c = 0.1 on the image alone does not (docs/RESULTS.md, issue 18).
+            robust_scale: 0.03,
+            learn_robust_scale: false,
             auto_mask: true,
             smoothness: 1e-3,
             distance_consistency: 0.0,
@@ -100,9 +107,19 @@ impl Default for SelfSupervisedConfig {
             dynamic_classes: crate::dynamic_mask::S_DC.to_vec(),
             pose_base_channels: 16,
             supervised_weight: 1.0,
-            pyramid: 1,
+            pyramid: 3,
         }
     }
+}
+
+/// Fills a stored run config's `self_supervised` keys that were added after it was written with
+/// the values they had then, so that a resumed run keeps its objective; false if none was missing.
+pub fn legacy_run_config(self_supervised: &mut serde_json::Map<String, serde_json::Value>) -> bool {
+    if self_supervised.contains_key("pyramid") {
+        return false;
+    }
+    self_supervised.insert("pyramid".into(), 1.into());
+    true
 }
 
 impl SelfSupervisedConfig {
@@ -176,6 +193,7 @@ impl Trainable {
             robust: RobustLossConfig::new()
                 .with_alpha(ss.robust_alpha)
                 .with_scale(ss.robust_scale)
+                .with_learn_scale(ss.learn_robust_scale)
                 .init(device),
         }
     }
@@ -248,6 +266,9 @@ pub fn step_loss(
             1.0
         };
         add(&mut l_tot, sup.mul_scalar(w));
+    }
+    if let Some(c) = trainable.robust.learned_scale() {
+        parts.push(("robust_scale", c));
     }
     let l_tot = l_tot.ok_or_else(|| TrainError::Config("no loss term is switched on".into()))?;
     let total = match (&trainable.weighting, out.semantic) {
@@ -326,8 +347,13 @@ fn photometric_terms(
     let mut consistency = Vec::new();
     for source in &sources {
         let (rotation, translation) = relative_pose(trainable, batch, source, ss.pose)?;
+        // Every pyramid level of the source is warped by one call, stacked along channels: the
+        // grid's share of the bilinear sampling (weights, indices, their backward) is paid once.
+        let unwarped = unit_range(source.image.clone());
+        let channels = unwarped.dims()[1];
+        let bands: Vec<Tensor<4>> = (0..levels).map(|l| blurred(unwarped.clone(), l)).collect();
         let synth = synthesise(
-            unit_range(source.image.clone()),
+            Tensor::cat(bands.clone(), 1),
             &lenses,
             ray.clone(),
             ray_valid.clone(),
@@ -358,20 +384,13 @@ fn photometric_terms(
                 ));
             }
         }
-        let unwarped = unit_range(source.image.clone());
-        for (level, sources) in rec_sources.iter_mut().enumerate().skip(1) {
-            let band = blurred(unwarped.clone(), level);
+        for ((level, sources), band) in rec_sources.iter_mut().enumerate().zip(bands) {
             sources.push(Source {
-                warped: warp(band.clone(), synth.grid.clone()),
+                warped: synth.image.clone().narrow(1, level * channels, channels),
                 unwarped: band,
                 valid: valid.clone(),
             });
         }
-        rec_sources[0].push(Source {
-            warped: synth.image,
-            unwarped,
-            valid,
-        });
     }
     let config = ReconstructionConfig::new()
         .with_tau(ss.tau)
@@ -409,7 +428,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_pyramid_is_bounded_and_left_out_of_configs_at_its_default() {
+    fn the_pyramid_is_bounded_and_a_legacy_config_keeps_its_single_level() {
         for (n, ok) in [(0, false), (1, true), (4, true), (5, false)] {
             let c = SelfSupervisedConfig {
                 pyramid: n,
@@ -418,9 +437,19 @@ mod tests {
             assert_eq!(c.check().is_ok(), ok, "pyramid {n}: {:?}", c.check());
         }
         let text = serde_json::to_string(&SelfSupervisedConfig::default()).unwrap();
-        assert!(!text.contains("pyramid"), "{text}");
-        let three: SelfSupervisedConfig = serde_json::from_str(r#"{"pyramid": 3}"#).unwrap();
-        assert_eq!(three.pyramid, 3);
+        assert!(text.contains(r#""pyramid":3"#), "{text}");
+        assert!(!text.contains("learn_robust_scale"), "{text}");
+        // A user's partial config gets today's default; a stored run config without the key
+        // was written when the only level was the image.
+        let partial: SelfSupervisedConfig = serde_json::from_str(r#"{"tau": 0.8}"#).unwrap();
+        assert_eq!(partial.pyramid, 3);
+        let mut stored = serde_json::json!({"tau": 0.8});
+        assert!(legacy_run_config(stored.as_object_mut().unwrap()));
+        let old: SelfSupervisedConfig = serde_json::from_value(stored).unwrap();
+        assert_eq!((old.pyramid, old.tau), (1, 0.8));
+        let mut explicit = serde_json::json!({"pyramid": 2});
+        assert!(!legacy_run_config(explicit.as_object_mut().unwrap()));
+        assert_eq!(serde_json::from_value::<SelfSupervisedConfig>(explicit).unwrap().pyramid, 2);
     }
 
     #[test]

@@ -444,9 +444,29 @@ fn read_run_config(run: &Path) -> Result<RunConfig, TrainError> {
         message,
     };
     let text = std::str::from_utf8(&text).map_err(|_| failed("not UTF-8 text".into()))?;
-    let rc: RunConfig = parse_json(text).map_err(failed)?;
+    let text = with_legacy_keys(text);
+    let rc: RunConfig = parse_json(&text).map_err(failed)?;
     rc.train.check().map_err(|m| failed(format!("in `train`: {m}")))?;
     Ok(rc)
+}
+
+/// A stored run config with the keys added since it was written filled in as they were then
+/// ([`crate::self_supervised::legacy_run_config`]). Text that needs none, or is not JSON, is
+/// returned as it is, so that `parse_json`'s errors point into the file as written.
+fn with_legacy_keys(text: &str) -> std::borrow::Cow<'_, str> {
+    let Ok(mut root) = serde_json::from_str::<serde_json::Value>(text) else {
+        return text.into();
+    };
+    let filled = root
+        .get_mut("train")
+        .and_then(|t| t.get_mut("self_supervised"))
+        .and_then(|s| s.as_object_mut())
+        .is_some_and(crate::self_supervised::legacy_run_config);
+    if filled {
+        serde_json::to_string_pretty(&root).expect("plain data serialises").into()
+    } else {
+        text.into()
+    }
 }
 
 pub struct TrainSummary {
@@ -781,5 +801,24 @@ mod tests {
         };
         assert_eq!(c.learning_rate_at(69), 4e-4);
         assert_eq!(c.learning_rate_at(70), 1e-5);
+    }
+
+    #[test]
+    fn a_run_config_from_before_the_pyramid_resumes_with_one_level() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut stored = serde_json::to_value(RunConfig {
+            data: "data".into(),
+            source: None,
+            train: TrainConfig::default(),
+        })
+        .unwrap();
+        stored["train"]["self_supervised"].as_object_mut().unwrap().remove("pyramid");
+        let text = serde_json::to_string_pretty(&stored).unwrap();
+        std::fs::write(dir.path().join("config.json"), &text).unwrap();
+        let (_, config) = run_config(dir.path()).unwrap();
+        assert_eq!(config.self_supervised.pyramid, 1);
+        assert_eq!(TrainConfig::default().self_supervised.pyramid, 3);
+        // A file that needs nothing filled in is parsed as written, so errors point into it.
+        assert!(matches!(with_legacy_keys("{\"train\": 1"), std::borrow::Cow::Borrowed(_)));
     }
 }

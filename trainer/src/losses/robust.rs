@@ -59,8 +59,9 @@ pub struct RobustLossConfig {
     #[config(default = 1.0)]
     pub alpha: f64,
     /// Scale c, the width of the quadratic bowl, in units of [0, 1] intensity. The paper gives
-    /// none, so this is a starting point to tune: at α = 1, errors below c (25 grey levels) are
-    /// treated quadratically and larger ones like |ξ|/c, i.e. ten times monodepth2's L1 term.
+    /// none: at α = 1, errors below c (25 grey levels at 0.1) are treated quadratically and larger
+    /// ones like |ξ|/c. Self-supervised training uses 0.03, measured on the default scenes
+    /// (`SelfSupervisedConfig::robust_scale`).
     #[config(default = 0.1)]
     pub scale: f64,
     /// Learn c (from `scale`), adding log c to the loss so that c cannot grow without bound.
@@ -105,6 +106,11 @@ impl RobustLoss {
             Some(p) => p.val().exp().into_scalar::<f32>() as f64,
             None => self.scale,
         }
+    }
+
+    /// The learned c as a tensor without gradient, for the log; None when c is fixed.
+    pub fn learned_scale(&self) -> Option<Tensor<1>> {
+        self.log_scale.as_ref().map(|p| p.val().detach().exp())
     }
 
     /// ρ(ξ, α, c) element-wise, plus log c when c is learned.
