@@ -138,7 +138,10 @@ fn self_supervised_training_learns_on_the_default_textures() {
         log_every: 10,
         ..self_supervised(STEPS, PoseSource::Gt)
     };
-    assert_eq!((config.self_supervised.robust_scale, config.self_supervised.pyramid), (0.03, 3));
+    assert_eq!(
+        (config.self_supervised.robust_scale, config.self_supervised.pyramid),
+        (0.03, 3)
+    );
     train(data, run.path(), &config, false, &device).unwrap();
     let seconds = started.elapsed().as_secs_f64();
     let median_scaled = abs_rel_of(run.path(), data, true);

@@ -449,7 +449,12 @@ mod tests {
         assert_eq!((old.pyramid, old.tau), (1, 0.8));
         let mut explicit = serde_json::json!({"pyramid": 2});
         assert!(!legacy_run_config(explicit.as_object_mut().unwrap()));
-        assert_eq!(serde_json::from_value::<SelfSupervisedConfig>(explicit).unwrap().pyramid, 2);
+        assert_eq!(
+            serde_json::from_value::<SelfSupervisedConfig>(explicit)
+                .unwrap()
+                .pyramid,
+            2
+        );
     }
 
     #[test]

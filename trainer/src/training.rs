@@ -463,7 +463,9 @@ fn with_legacy_keys(text: &str) -> std::borrow::Cow<'_, str> {
         .and_then(|s| s.as_object_mut())
         .is_some_and(crate::self_supervised::legacy_run_config);
     if filled {
-        serde_json::to_string_pretty(&root).expect("plain data serialises").into()
+        serde_json::to_string_pretty(&root)
+            .expect("plain data serialises")
+            .into()
     } else {
         text.into()
     }
@@ -812,13 +814,19 @@ mod tests {
             train: TrainConfig::default(),
         })
         .unwrap();
-        stored["train"]["self_supervised"].as_object_mut().unwrap().remove("pyramid");
+        stored["train"]["self_supervised"]
+            .as_object_mut()
+            .unwrap()
+            .remove("pyramid");
         let text = serde_json::to_string_pretty(&stored).unwrap();
         std::fs::write(dir.path().join("config.json"), &text).unwrap();
         let (_, config) = run_config(dir.path()).unwrap();
         assert_eq!(config.self_supervised.pyramid, 1);
         assert_eq!(TrainConfig::default().self_supervised.pyramid, 3);
         // A file that needs nothing filled in is parsed as written, so errors point into it.
-        assert!(matches!(with_legacy_keys("{\"train\": 1"), std::borrow::Cow::Borrowed(_)));
+        assert!(matches!(
+            with_legacy_keys("{\"train\": 1"),
+            std::borrow::Cow::Borrowed(_)
+        ));
     }
 }
