@@ -223,14 +223,30 @@ fn a_bad_training_config_is_refused_naming_the_file_and_the_key() {
         assert!(!dir.path().join("run").exists(), "{text}: something was written");
     }
     // The same checks apply to the flags.
-    let out = svdist_in(
-        dir.path(),
-        &["train", "--data", FIXTURE, "--steps", "0", "--out", "run"],
-    );
-    assert!(
-        !out.status.success() && stderr(&out).contains("`steps` = 0"),
-        "{}",
-        stderr(&out)
-    );
-    assert!(!dir.path().join("run").exists());
+    for (flag, value, wanted) in [
+        ("--steps", "0", "`steps` = 0"),
+        ("--robust-scale", "0", "`self_supervised.robust_scale` = 0"),
+        ("--pyramid", "5", "`self_supervised.pyramid` = 5"),
+    ] {
+        let out = svdist_in(
+            dir.path(),
+            &[
+                "train",
+                "--data",
+                FIXTURE,
+                "--mode",
+                "self-supervised",
+                flag,
+                value,
+                "--out",
+                "run",
+            ],
+        );
+        assert!(
+            !out.status.success() && stderr(&out).contains(wanted),
+            "{flag} {value}: {}",
+            stderr(&out)
+        );
+        assert!(!dir.path().join("run").exists());
+    }
 }

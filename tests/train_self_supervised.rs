@@ -29,6 +29,16 @@ fn abs_rel(run: &Path) -> f64 {
     abs_rel_of(run, tiny(), false)
 }
 
+/// Self-supervised with the ground-truth poses at a higher rate than the paper's and no drop:
+/// these tests train for a few hundred steps, not 20 epochs.
+fn short_run(steps: usize) -> TrainConfig {
+    TrainConfig {
+        learning_rate: 1e-3,
+        drop_at: 1.0,
+        ..self_supervised(steps, PoseSource::Gt)
+    }
+}
+
 /// The tiny preset's train sequence (three frames × four cameras, 320×242) with the default
 /// preset's texture sizes, 256 px for assets and facades and 512 px for the ground: detail at the
 /// scale of a pixel, which issue 18 found a single-scale photometric loss cannot learn from.
@@ -47,21 +57,23 @@ fn default_textures() -> &'static Path {
     .path()
 }
 
-/// The tiny preset's train split: one sequence of three frames × four cameras.
-const TRAIN_IMAGES: usize = 12;
-const STEPS: usize = 90;
+/// The tiny preset's train split: one sequence of three frames × four cameras, of which the split
+/// file lists the first two frames (the last has no t + 1).
+const TRAIN_IMAGES: usize = 8;
+const STEPS: usize = 88;
 
 /// Self-supervised training with the ground-truth ego poses (metric, so no median
 /// scaling is needed) lowers the photometric loss and the Abs Rel of the train images below
 /// those of the untrained network: a run of one step at a learning rate of 1e-12, which keeps the
 /// initial weights of the same seed.
 ///
-/// The data order is a permutation per epoch (six steps of two images), so the first and the last
-/// epoch see the same twelve images: their mean photometric losses compare the network, not the
-/// batches. Measured (90 steps at 1e-3, 128×96, base width 8; 16 s of training in a debug
-/// build): the photometric loss 0.0757 → 0.0610 (1.24×), Abs Rel 1.721 → 0.266 (6.46×), with the
-/// renderer's texture filtering; asserted: at least 1.15× and 3× lower. (Before the filtering,
-/// on point-sampled textures: 0.0759 → 0.0501, 1.51×, and Abs Rel 8.41 → 4.40, 1.91×.) The metric
+/// The data order is a permutation per epoch (four steps of two images), so the first and the last
+/// epoch see the same eight images: their mean photometric losses compare the network, not the
+/// batches. Measured (90 steps at 1e-3, 128×96, base width 8, the default objective: c = 0.03,
+/// three pyramid levels): the photometric loss 0.0566 → 0.0425 (1.33×), Abs Rel 1.721 → 0.241
+/// (7.15×); asserted: at least 1.15× and 3× lower. (With c = 0.1 on the image alone: 0.0757 →
+/// 0.0610, 1.24×, and 1.721 → 0.266; before the renderer's texture filtering: 0.0759 → 0.0501,
+/// 1.51×, and Abs Rel 8.41 → 4.40, 1.91×.) The metric
 /// counts the own car's body (valid ground truth at well under a metre), which the ego mask keeps
 /// out of the photometric loss.
 #[test]
@@ -71,12 +83,7 @@ fn self_supervised_training_lowers_the_photometric_loss_and_abs_rel() {
     let device = Device::flex();
     let started = std::time::Instant::now();
     let run = tempfile::tempdir().unwrap();
-    // A higher rate than the paper's and no drop: the test has 90 steps, not 20 epochs.
-    let config = TrainConfig {
-        learning_rate: 1e-3,
-        drop_at: 1.0,
-        ..self_supervised(STEPS, PoseSource::Gt)
-    };
+    let config = short_run(STEPS);
     train(data, run.path(), &config, false, &device).unwrap();
     let seconds = started.elapsed().as_secs_f64();
     let untrained = tempfile::tempdir().unwrap();
@@ -96,7 +103,10 @@ fn self_supervised_training_lowers_the_photometric_loss_and_abs_rel() {
         })
         .collect();
     assert_eq!(photometric.len(), STEPS);
+    let listed = std::fs::read_to_string(data.join(Split::Train.file_name())).unwrap();
+    assert_eq!(listed.lines().count(), TRAIN_IMAGES);
     let per_epoch = TRAIN_IMAGES / config.batch_size;
+    assert_eq!(STEPS % per_epoch, 0, "the last steps must be a whole epoch");
     let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
     let (first, last) = (mean(&photometric[..per_epoch]), mean(&photometric[STEPS - per_epoch..]));
     let (before, after) = (abs_rel(untrained.path()), abs_rel(run.path()));
@@ -131,13 +141,7 @@ fn self_supervised_training_learns_on_the_default_textures() {
     let device = Device::flex();
     let started = std::time::Instant::now();
     let run = tempfile::tempdir().unwrap();
-    let config = TrainConfig {
-        learning_rate: 1e-3,
-        final_learning_rate: 1e-3,
-        drop_at: 1.0,
-        log_every: 10,
-        ..self_supervised(STEPS, PoseSource::Gt)
-    };
+    let config = short_run(STEPS);
     assert_eq!(
         (config.self_supervised.robust_scale, config.self_supervised.pyramid),
         (0.03, 3)

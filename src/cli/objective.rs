@@ -73,6 +73,9 @@ pub struct ObjectiveArgs {
     /// each level compares the images again after a box blur of doubling width).
     #[arg(long)]
     pub pyramid: Option<usize>,
+    /// Self-supervised: the robust loss's scale c (default 0.03; 0.1 before issue 18).
+    #[arg(long)]
+    pub robust_scale: Option<f64>,
 }
 
 impl ObjectiveArgs {
@@ -92,6 +95,9 @@ impl ObjectiveArgs {
         }
         if let Some(n) = self.pyramid {
             config.self_supervised.pyramid = n;
+        }
+        if let Some(c) = self.robust_scale {
+            config.self_supervised.robust_scale = c;
         }
     }
 }

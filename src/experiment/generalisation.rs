@@ -16,7 +16,7 @@ use svdist_trainer::eval::{EvalReport, evaluate, load_model, predict_items};
 use svdist_trainer::metrics::DistanceMetrics;
 use svdist_trainer::model::ModelConfig;
 use svdist_trainer::self_supervised::Mode;
-use svdist_trainer::training::{TrainConfig, latest_checkpoint, train};
+use svdist_trainer::training::{TrainConfig, latest_checkpoint, run_config, train};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ExperimentPreset {
@@ -144,6 +144,7 @@ pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> anyho
             let mut config = s.train.clone();
             config.seed = seed;
             config.model = config.model.with_camera_tensor(*camera_tensor);
+            same_objective(&run, &config)?;
             let done = latest_checkpoint(&run)
                 .map(|(step, _)| step >= config.steps)
                 .unwrap_or(false);
@@ -205,6 +206,23 @@ pub fn run_generalisation(options: &ExperimentOptions, device: &Device) -> anyho
     })
 }
 
+/// Refuses a run folder begun with another objective (an older default, say): its stored config
+/// would be resumed and evaluated as it is, and mixed into a report that states this one's.
+fn same_objective(run: &Path, config: &TrainConfig) -> anyhow::Result<()> {
+    if !run.join("config.json").exists() {
+        return Ok(());
+    }
+    let (_, stored) = run_config(run)?;
+    if stored.mode != config.mode || stored.self_supervised != config.self_supervised {
+        anyhow::bail!(
+            "{}: trained with another objective than this experiment's (`mode` or `self_supervised` \
+             in its config.json differ); use another --out",
+            run.display()
+        );
+    }
+    Ok(())
+}
+
 /// Names the runs and the report: the spread, and the mode where it is not supervised (so that
 /// the supervised experiment's files keep their names).
 fn tag(options: &ExperimentOptions) -> String {
@@ -222,7 +240,14 @@ fn header(options: &ExperimentOptions, data: &Path, seconds: f64) -> String {
     let mut objective = format!("mode `{}`", mode.as_str().unwrap_or("?"));
     if t.mode != Mode::Supervised {
         let pose = serde_json::to_value(t.self_supervised.pose).expect("plain data");
-        objective.push_str(&format!(", pose `{}`", pose.as_str().unwrap_or("?")));
+        let ss = &t.self_supervised;
+        objective.push_str(&format!(
+            ", pose `{}`, robust scale c = {}{}, photometric pyramid of {} level(s)",
+            pose.as_str().unwrap_or("?"),
+            ss.robust_scale,
+            if ss.learn_robust_scale { " (learned)" } else { "" },
+            ss.pyramid
+        ));
     }
     if t.model.semantic {
         objective.push_str(", semantic decoder with PAC guidance");
@@ -380,4 +405,27 @@ fn samples(data: &Path, runs: &[PathBuf], out: &Path, device: &Device) -> anyhow
     }
     let png = svdist_datasets::codec::encode_rgb_png((columns * w) as u32, (items.len() * h) as u32, &sheet);
     Ok(write_atomic(out, &png).map_err(|e| TrainError::io(out, e))?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_with_another_objective_is_refused() {
+        let run = tempfile::tempdir().unwrap();
+        let wanted = ExperimentPreset::Cpu.settings().train;
+        assert!(same_objective(run.path(), &wanted).is_ok(), "no run yet");
+        let write = |train: &TrainConfig| {
+            let json = serde_json::json!({"data": "data", "train": train});
+            std::fs::write(run.path().join("config.json"), json.to_string()).unwrap();
+        };
+        write(&wanted);
+        assert!(same_objective(run.path(), &wanted).is_ok());
+        let mut older = wanted.clone();
+        older.self_supervised.pyramid = 1;
+        write(&older);
+        let e = same_objective(run.path(), &wanted).unwrap_err().to_string();
+        assert!(e.contains("config.json") && e.contains("another objective"), "{e}");
+    }
 }

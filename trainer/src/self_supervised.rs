@@ -256,6 +256,9 @@ pub fn step_loss(
                 add(&mut l_tot, value.mul_scalar(weight));
             }
         }
+        if let Some(c) = trainable.robust.learned_scale() {
+            parts.push(("robust_scale", c));
+        }
     }
     if cx.mode != Mode::SelfSupervised {
         let sup = log_l1(out.distance.clone(), batch.distance.clone(), batch.valid.clone());
@@ -266,9 +269,6 @@ pub fn step_loss(
             1.0
         };
         add(&mut l_tot, sup.mul_scalar(w));
-    }
-    if let Some(c) = trainable.robust.learned_scale() {
-        parts.push(("robust_scale", c));
     }
     let l_tot = l_tot.ok_or_else(|| TrainError::Config("no loss term is switched on".into()))?;
     let total = match (&trainable.weighting, out.semantic) {

@@ -238,7 +238,9 @@ fn culprit<T: serde::de::DeserializeOwned>(root: &serde_json::Value, path: &mut 
             .iter()
             .rev()
             .fold(value.clone(), |inner, k| serde_json::json!({ k.as_str(): inner }));
-        if serde_json::from_value::<T>(alone).is_err() {
+        // A probe that only lacks a required sibling (`data` beside `train`) is not this key's fault.
+        let fails = serde_json::from_value::<T>(alone).is_err_and(|e| !e.to_string().starts_with("missing field"));
+        if fails {
             let deeper = if value.is_object() {
                 culprit::<T>(root, path)
             } else {
@@ -444,15 +446,15 @@ fn read_run_config(run: &Path) -> Result<RunConfig, TrainError> {
         message,
     };
     let text = std::str::from_utf8(&text).map_err(|_| failed("not UTF-8 text".into()))?;
-    let text = with_legacy_keys(text);
-    let rc: RunConfig = parse_json(&text).map_err(failed)?;
+    // An error is reported against the file as written, not the filled-in text.
+    let rc: RunConfig =
+        parse_json(&with_legacy_keys(text)).map_err(|e| failed(parse_json::<RunConfig>(text).err().unwrap_or(e)))?;
     rc.train.check().map_err(|m| failed(format!("in `train`: {m}")))?;
     Ok(rc)
 }
 
 /// A stored run config with the keys added since it was written filled in as they were then
-/// ([`crate::self_supervised::legacy_run_config`]). Text that needs none, or is not JSON, is
-/// returned as it is, so that `parse_json`'s errors point into the file as written.
+/// ([`crate::self_supervised::legacy_run_config`]); text that needs none, or is not JSON, as it is.
 fn with_legacy_keys(text: &str) -> std::borrow::Cow<'_, str> {
     let Ok(mut root) = serde_json::from_str::<serde_json::Value>(text) else {
         return text.into();
@@ -823,10 +825,17 @@ mod tests {
         let (_, config) = run_config(dir.path()).unwrap();
         assert_eq!(config.self_supervised.pyramid, 1);
         assert_eq!(TrainConfig::default().self_supervised.pyramid, 3);
-        // A file that needs nothing filled in is parsed as written, so errors point into it.
         assert!(matches!(
             with_legacy_keys("{\"train\": 1"),
             std::borrow::Cow::Borrowed(_)
         ));
+        // A bad value in a legacy file is named as the file has it.
+        stored["train"]["steps"] = "many".into();
+        let text = serde_json::to_string_pretty(&stored).unwrap();
+        std::fs::write(dir.path().join("config.json"), &text).unwrap();
+        let line = 1 + text.lines().position(|l| l.contains("\"steps\"")).unwrap();
+        let e = run_config(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("`train.steps`") && e.contains("config.json"), "{e}");
+        assert!(e.contains(&format!("line {line} ")), "not the file's line {line}: {e}");
     }
 }

@@ -9,7 +9,7 @@ use common::{log, self_supervised, serial, values, woodscape_fixture};
 use svdist_camera::{Camera, Pose, RadialPoly};
 use svdist_trainer::losses::{ReconstructionConfig, RobustLossConfig, Source, reconstruction_loss};
 use svdist_trainer::projection::{LensTensor, grid_to_pixel, rays};
-use svdist_trainer::self_supervised::{Mode, PoseSource};
+use svdist_trainer::self_supervised::{Mode, PoseSource, SelfSupervisedConfig};
 use svdist_trainer::training::{TrainConfig, latest_checkpoint, train};
 use svdist_trainer::view_synthesis::{pose_tensors, synthesise};
 
@@ -277,4 +277,36 @@ fn a_photometric_pyramid_trains_and_changes_the_loss() {
     eprintln!("first-step photometric loss: {one} alone, {three} with three levels");
     assert!(one.is_finite() && three.is_finite() && three > 0.0);
     assert!((one - three).abs() > 1e-6 * one, "the pyramid changed nothing: {one}");
+}
+
+/// A learned robust scale c: the log records it from the first step, it starts at
+/// `robust_scale` and moves, and a fixed c is not logged.
+#[test]
+fn a_learned_robust_scale_is_logged_and_moves() {
+    let data = woodscape_fixture();
+    let _serial = serial();
+    let device = Device::flex();
+    let scales = |learn: bool| {
+        let run = tempfile::tempdir().unwrap();
+        let mut config = self_supervised(3, PoseSource::Net);
+        config.learning_rate = 1e-2;
+        config.self_supervised.learn_robust_scale = learn;
+        train(data, run.path(), &config, false, &device).unwrap();
+        let lines = log(run.path());
+        assert_eq!(lines.len(), 3);
+        lines.iter().map(|l| l["robust_scale"].as_f64()).collect::<Vec<_>>()
+    };
+    assert!(scales(false).iter().all(Option::is_none));
+    let c: Vec<f64> = scales(true)
+        .into_iter()
+        .map(|c| c.expect("robust_scale in every line"))
+        .collect();
+    let start = SelfSupervisedConfig::default().robust_scale;
+    // The first line is logged before the first update; Adam moves log c by about the rate.
+    assert!((c[0] - start).abs() < 1e-6 * start, "{c:?}");
+    let moved = (c[2] / c[0]).ln().abs();
+    assert!(
+        moved > 0.005 && moved < 0.05,
+        "log c moved by {moved} over two updates: {c:?}"
+    );
 }

@@ -266,6 +266,44 @@ fn grid_sampling_gradient_matches_finite_differences() {
     assert!(diff < 1e-5, "flex's grid_sample_2d and the reference differ by {diff}");
 }
 
+/// The photometric pyramid warps all its levels in one call, stacked along channels: that must
+/// sample each level exactly as its own call would, and give the grid the sum of their gradients.
+#[test]
+fn a_channel_stacked_warp_is_the_per_part_warps() {
+    let device = Device::flex().autodiff();
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let (h, w) = (12, 16);
+    let parts: Vec<Tensor<4>> = (0..3).map(|_| smooth_image(3, h, w, &mut rng, &device)).collect();
+    let grid: Vec<f32> = (0..8 * 8 * 2).map(|_| (2.2 * unit(&mut rng) - 1.1) as f32).collect();
+    let grid = Tensor::<4>::from_data(TensorData::new(grid, [1, 8, 8, 2]), &device);
+
+    let g = grid.clone().require_grad();
+    let stacked = warp(Tensor::cat(parts.clone(), 1), g.clone());
+    let stacked_grad = values(g.grad(&stacked.clone().sum().backward()).unwrap());
+    let mut summed_grad = vec![0.0f32; stacked_grad.len()];
+    for (k, part) in parts.into_iter().enumerate() {
+        let g = grid.clone().require_grad();
+        let alone = warp(part, g.clone());
+        assert_eq!(
+            values(stacked.clone().narrow(1, 3 * k, 3)),
+            values(alone.clone()),
+            "level {k}"
+        );
+        for (s, d) in summed_grad
+            .iter_mut()
+            .zip(values(g.grad(&alone.sum().backward()).unwrap()))
+        {
+            *s += d;
+        }
+    }
+    for (i, (a, b)) in stacked_grad.iter().zip(&summed_grad).enumerate() {
+        assert!(
+            (a - b).abs() <= 1e-4 * (1.0 + b.abs()),
+            "∂/∂grid[{i}]: stacked {a}, per part {b}"
+        );
+    }
+}
+
 /// Test 4: a car that moves between two frames of a static camera rig is masked by μ_t at its
 /// target position and where its source position lands in the target; everything else is kept.
 /// Checked pixel for pixel against μ_t computed in f64 with the camera crate.
