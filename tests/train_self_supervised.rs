@@ -39,6 +39,18 @@ fn short_run(steps: usize) -> TrainConfig {
     }
 }
 
+/// The untrained network of the tests' seed: one step at a rate of 1e-12 keeps its initial weights.
+fn untrained(data: &Path, device: &Device) -> tempfile::TempDir {
+    let run = tempfile::tempdir().unwrap();
+    let frozen = TrainConfig {
+        learning_rate: 1e-12,
+        final_learning_rate: 1e-12,
+        ..self_supervised(1, PoseSource::Gt)
+    };
+    train(data, run.path(), &frozen, false, device).unwrap();
+    run
+}
+
 /// The tiny preset's train sequence (three frames × four cameras, 320×242) with the default
 /// preset's texture sizes, 256 px for assets and facades and 512 px for the ground: detail at the
 /// scale of a pixel, which issue 18 found a single-scale photometric loss cannot learn from.
@@ -69,11 +81,11 @@ const STEPS: usize = 88;
 ///
 /// The data order is a permutation per epoch (four steps of two images), so the first and the last
 /// epoch see the same eight images: their mean photometric losses compare the network, not the
-/// batches. Measured (90 steps at 1e-3, 128×96, base width 8, the default objective: c = 0.03,
-/// three pyramid levels): the photometric loss 0.0566 → 0.0425 (1.33×), Abs Rel 1.721 → 0.241
-/// (7.15×); asserted: at least 1.15× and 3× lower. (With c = 0.1 on the image alone: 0.0757 →
-/// 0.0610, 1.24×, and 1.721 → 0.266; before the renderer's texture filtering: 0.0759 → 0.0501,
-/// 1.51×, and Abs Rel 8.41 → 4.40, 1.91×.) The metric
+/// batches. Measured (88 steps at 1e-3, 128×96, base width 8, the default objective: c = 0.01,
+/// three pyramid levels): the photometric loss 0.1213 → 0.0784 (1.55×), Abs Rel 1.721 → 0.301
+/// (5.72×); asserted: at least 1.15× and 3× lower. (With c = 0.1 on the image alone, 90 steps
+/// and a 6-step window that was not a whole epoch: 0.0757 → 0.0610, 1.24×, and 1.721 → 0.266;
+/// before the renderer's texture filtering: Abs Rel 8.41 → 4.40, 1.91×.) The metric
 /// counts the own car's body (valid ground truth at well under a metre), which the ego mask keeps
 /// out of the photometric loss.
 #[test]
@@ -86,13 +98,7 @@ fn self_supervised_training_lowers_the_photometric_loss_and_abs_rel() {
     let config = short_run(STEPS);
     train(data, run.path(), &config, false, &device).unwrap();
     let seconds = started.elapsed().as_secs_f64();
-    let untrained = tempfile::tempdir().unwrap();
-    let frozen = TrainConfig {
-        learning_rate: 1e-12,
-        final_learning_rate: 1e-12,
-        ..self_supervised(1, PoseSource::Gt)
-    };
-    train(data, untrained.path(), &frozen, false, &device).unwrap();
+    let untrained = untrained(data, &device);
 
     let photometric: Vec<f64> = log(run.path())
         .iter()
@@ -126,13 +132,17 @@ fn self_supervised_training_lowers_the_photometric_loss_and_abs_rel() {
     );
 }
 
-/// With the default objective (c = 0.03, three pyramid levels), self-supervised training learns
+/// With the default objective (c = 0.01, three pyramid levels), self-supervised training learns
 /// the default textures' scenes: median-scaled Abs Rel on the train split falls below 0.3, the
-/// bound issue 18 set, from about 0.9 untrained. The objective before it (c = 0.1, the image
-/// alone) stayed at 0.52 on the same data and budget.
+/// bound issue 18 set, from that of the untrained network (the same seed after one step at a
+/// rate of 1e-12). The objective before it (c = 0.1, the image alone) stayed at 0.53–0.66 on the
+/// same data and budget.
 ///
 /// Measured (200 steps at 1e-3, 128×96, base width 8, batch 2; 8 train images, the ground-truth
-/// poses): median-scaled Abs Rel 0.219 with seed 0 (seeds 1 and 2: docs/RESULTS.md).
+/// poses): median-scaled Abs Rel 0.695 untrained, 0.209 trained (95 s of training beside other
+/// jobs); the same runs with seeds 0, 1 and 2 by a build that warped each pyramid level apart
+/// (the same values up to rounding) gave 0.220, 0.209 and 0.219 (docs/RESULTS.md), so the bound
+/// does not hang on the seed.
 #[test]
 fn self_supervised_training_learns_on_the_default_textures() {
     const STEPS: usize = 200;
@@ -144,15 +154,19 @@ fn self_supervised_training_learns_on_the_default_textures() {
     let config = short_run(STEPS);
     assert_eq!(
         (config.self_supervised.robust_scale, config.self_supervised.pyramid),
-        (0.03, 3)
+        (0.01, 3)
     );
     train(data, run.path(), &config, false, &device).unwrap();
     let seconds = started.elapsed().as_secs_f64();
     let median_scaled = abs_rel_of(run.path(), data, true);
-    eprintln!("default textures: {STEPS} steps in {seconds:.1} s; median-scaled Abs Rel {median_scaled:.3}");
+    let before = abs_rel_of(untrained(data, &device).path(), data, true);
+    eprintln!(
+        "default textures: {STEPS} steps in {seconds:.1} s; median-scaled Abs Rel {before:.3} untrained, \
+         {median_scaled:.3} trained"
+    );
     assert!(
-        median_scaled < 0.3,
-        "median-scaled Abs Rel {median_scaled} on the default textures after {STEPS} steps"
+        median_scaled < 0.3 && before > 0.5,
+        "median-scaled Abs Rel {median_scaled} on the default textures after {STEPS} steps, {before} untrained"
     );
 }
 

@@ -73,7 +73,7 @@ pub struct ObjectiveArgs {
     /// each level compares the images again after a box blur of doubling width).
     #[arg(long)]
     pub pyramid: Option<usize>,
-    /// Self-supervised: the robust loss's scale c (default 0.03; 0.1 before issue 18).
+    /// Self-supervised: the robust loss's scale c (default 0.01; 0.1 before issue 18).
     #[arg(long)]
     pub robust_scale: Option<f64>,
 }

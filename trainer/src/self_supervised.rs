@@ -96,9 +96,10 @@ impl Default for SelfSupervisedConfig {
             pose: PoseSource::Net,
             tau: 0.85,
             robust_alpha: 1.0,
-            // c = 0.03 with three pyramid levels: the pair that learns on the default scenes'
-            // textures, where c = 0.1 on the image alone does not (docs/RESULTS.md, issue 18).
-            robust_scale: 0.03,
+            // c = 0.01 with three pyramid levels: the pair that learns on the default scenes'
+            // textures on every seed measured, where c = 0.1 on the image alone does not and
+            // c = 0.03 does on some seeds only (docs/RESULTS.md, issue 18).
+            robust_scale: 0.01,
             learn_robust_scale: false,
             auto_mask: true,
             smoothness: 1e-3,

@@ -60,7 +60,7 @@ pub struct RobustLossConfig {
     pub alpha: f64,
     /// Scale c, the width of the quadratic bowl, in units of [0, 1] intensity. The paper gives
     /// none: at α = 1, errors below c (25 grey levels at 0.1) are treated quadratically and larger
-    /// ones like |ξ|/c. Self-supervised training uses 0.03, measured on the default scenes
+    /// ones like |ξ|/c. Self-supervised training uses 0.01, measured on the default scenes
     /// (`SelfSupervisedConfig::robust_scale`).
     #[config(default = 0.1)]
     pub scale: f64,
