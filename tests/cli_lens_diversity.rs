@@ -1,6 +1,6 @@
 //! `svdist experiment lens-diversity --preset tiny` as a user runs it: every dataset, run,
 //! evaluation, table and chart of the sweep, end to end; run again, it resumes from disk and
-//! reports the same numbers.
+//! reports the same numbers; `--lenses` and `--inputs` outside the preset are refused.
 
 use std::path::Path;
 
@@ -107,4 +107,32 @@ fn a_folder_of_something_else_is_refused_and_left_alone() {
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(left.len(), 1, "nothing was written");
     assert_eq!(std::fs::read_to_string(&mine).unwrap(), "mine");
+}
+
+/// `--lenses` and `--inputs` pick from the preset's lists; anything else is refused, naming the
+/// flag and the value, before anything is written.
+#[test]
+fn a_lens_count_or_input_outside_the_preset_is_refused() {
+    let dir = scratch("lens-diversity-subset");
+    let out = dir.path().join("sweep");
+    for (flag, value) in [("--lenses", "16"), ("--lenses", "4,many"), ("--inputs", "ct,fisheye")] {
+        let o = svdist(&[
+            "experiment",
+            "lens-diversity",
+            "--preset",
+            "tiny",
+            flag,
+            value,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success(), "{flag} {value} was accepted");
+        let e = String::from_utf8_lossy(&o.stderr);
+        let bad = value.rsplit(',').next().unwrap();
+        assert!(
+            e.contains(flag) && e.contains(bad) && e.contains("not one of this preset's"),
+            "{e}"
+        );
+        assert!(!out.exists(), "{flag} {value}: something was written");
+    }
 }

@@ -37,8 +37,36 @@ pub struct LensDiversityArgs {
     pub steps: Option<usize>,
     #[arg(long)]
     pub seeds: Option<usize>,
+    /// Only these of the preset's training-lens counts, e.g. `--lenses 16,online`.
+    #[arg(long, value_delimiter = ',')]
+    pub lenses: Vec<String>,
+    /// Only these of the camera inputs, e.g. `--inputs none,ct,ct-paper`.
+    #[arg(long, value_delimiter = ',')]
+    pub inputs: Vec<String>,
     #[arg(long, value_enum, default_value = "cpu")]
     pub device: DeviceKind,
+}
+
+/// The part of `all` that `wanted` names (all of it when `wanted` is empty), in `all`'s order;
+/// a name outside `all` is an error naming the flag.
+fn subset<T: Copy + PartialEq>(
+    flag: &str,
+    wanted: &[String],
+    all: &[T],
+    parse: impl Fn(&str) -> Option<T>,
+) -> Result<Vec<T>> {
+    if wanted.is_empty() {
+        return Ok(all.to_vec());
+    }
+    let picked = wanted
+        .iter()
+        .map(|w| {
+            parse(w)
+                .filter(|v| all.contains(v))
+                .ok_or_else(|| anyhow::anyhow!("{flag} {w}: not one of this preset's"))
+        })
+        .collect::<Result<Vec<T>>>()?;
+    Ok(all.iter().copied().filter(|v| picked.contains(v)).collect())
 }
 
 fn run_lens_diversity(args: &LensDiversityArgs) -> Result<()> {
@@ -56,6 +84,11 @@ fn run_lens_diversity(args: &LensDiversityArgs) -> Result<()> {
     if let Some(n) = args.seeds {
         settings.seeds = n;
     }
+    settings.lenses = subset("--lenses", &args.lenses, &settings.lenses, |w| match w {
+        "online" => Some(None),
+        n => n.parse().ok().map(Some),
+    })?;
+    settings.inputs = subset("--inputs", &args.inputs, &settings.inputs, |w| w.parse().ok())?;
     let report = run_lens_diversity(&args.out, &settings, &args.device.device())?;
     print_report(&report.markdown, &report.report_path, report.seconds);
     Ok(())
