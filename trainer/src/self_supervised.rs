@@ -403,11 +403,7 @@ fn photometric_terms(
             reconstruction_loss(&config, &trainable.robust, blurred(target.clone(), level), sources).loss
         })
         .collect();
-    let photometric = if levels == 1 {
-        per_level.into_iter().next().expect("one level")
-    } else {
-        Tensor::cat(per_level, 0).mean()
-    };
+    let photometric = Tensor::cat(per_level, 0).mean();
     let mut terms = vec![
         ("photometric", photometric, 1.0),
         ("smoothness", edge_aware_smoothness(distance, target), ss.smoothness),
