@@ -258,6 +258,40 @@ impl ByteEdit {
     }
 }
 
+/// Whether two JSON texts hold the same document: the same keys, strings and structure, numbers
+/// equal to 1e-12 relative (serde_json's own parse, not the reader under test).
+fn same_document(a: &[u8], b: &[u8]) -> bool {
+    fn close(a: &Value, b: &Value) -> bool {
+        match (a, b) {
+            (Value::Number(x), Value::Number(y)) => match (x.as_f64(), y.as_f64()) {
+                (Some(x), Some(y)) => {
+                    (x - y).abs() <= 1e-12 * x.abs().max(1.0) && x.is_sign_negative() == y.is_sign_negative()
+                }
+                _ => x == y,
+            },
+            (Value::Array(x), Value::Array(y)) => x.len() == y.len() && x.iter().zip(y).all(|(x, y)| close(x, y)),
+            (Value::Object(x), Value::Object(y)) => {
+                x.len() == y.len() && x.iter().all(|(k, v)| y.get(k).is_some_and(|w| close(v, w)))
+            }
+            _ => a == b,
+        }
+    }
+    match (serde_json::from_slice::<Value>(a), serde_json::from_slice::<Value>(b)) {
+        (Ok(a), Ok(b)) => close(&a, &b),
+        _ => a == b,
+    }
+}
+
+#[test]
+fn same_document_tells_a_changed_value_from_a_lost_last_digit() {
+    let a = br#"{"q": [0.5000000000000001, 2], "name": "FV"}"#;
+    assert!(same_document(a, br#"{"q": [0.500000000000000 , 2], "name": "FV"}"#));
+    assert!(!same_document(a, br#"{"q": [0.5000000010000001, 2], "name": "FV"}"#));
+    assert!(!same_document(a, br#"{"q": [0.5000000000000001, 2], "name": "RV"}"#));
+    assert!(!same_document(a, br#"{"q": [0.5000000000000001, 2], "nam": "FV"}"#));
+    assert!(!same_document(a, br#"{"q": [0.5000000000000001, 2], "name": "FV""#));
+}
+
 fn odd_value() -> impl Strategy<Value = Value> {
     prop_oneof![
         Just(json!(0)),
@@ -458,7 +492,9 @@ proptest! {
         let original = &synthetic::files()[&file];
         let bytes = e.apply(original);
         let o = work.with(&file, &bytes)?;
-        if bytes.as_slice() != original.as_slice() && matches!(e, Edit::Bytes(ref b) if b.is_structural()) {
+        // A flip that only turns a float's last digit into whitespace or another digit leaves a
+        // calibration within the extrinsic tolerance the check allows (1e-12): no edit to report.
+        if matches!(e, Edit::Bytes(ref b) if b.is_structural()) && !same_document(original, &bytes) {
             prop_assert!(named(&o, &work.root().join(&file)), "{:?}", o.problems);
         }
     }
