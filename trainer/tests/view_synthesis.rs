@@ -205,8 +205,9 @@ fn smooth_image(c: usize, h: usize, w: usize, rng: &mut ChaCha8Rng, device: &Dev
     Tensor::from_data(TensorData::new(data, [1, c, h, w]), device)
 }
 
-/// Test 3: the gradient of bilinear `grid_sample_2d` (burn differentiates its reference
-/// decomposition) with respect to the grid equals central finite differences. Bilinear sampling
+/// Test 3: the gradient of bilinear `grid_sample_2d` (the vendored burn-flex's analytic backward;
+/// `tests/grid_sample.rs` checks it against an f64 oracle) with respect to the grid equals
+/// central finite differences. Bilinear sampling
 /// is linear between pixel centres, so points are kept 0.1 px from any centre line and the step
 /// (0.008 px) never crosses one: the differences are exact up to f32 rounding, and the tolerance
 /// is |autodiff − fd| ≤ 2e-3 + 1e-3·|fd| (gradients are of order 1–10 per grid unit).
@@ -251,19 +252,6 @@ fn grid_sampling_gradient_matches_finite_differences() {
         }
     }
     eprintln!("grid_sample_2d: worst |autodiff − fd| {worst:.2e}");
-    // The autodiff decomposition and the CPU backend's own kernel sample the same values.
-    let plain = Device::flex();
-    let direct = values(warp(
-        Tensor::from_data(image.clone().into_data(), &plain),
-        Tensor::from_data(grid.clone().into_data(), &plain),
-    ));
-    let decomposed = values(warp(image, grid));
-    let diff = direct
-        .iter()
-        .zip(&decomposed)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0f32, f32::max);
-    assert!(diff < 1e-5, "flex's grid_sample_2d and the reference differ by {diff}");
 }
 
 /// The photometric pyramid warps all its levels in one call, stacked along channels: that must

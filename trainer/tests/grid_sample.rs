@@ -1,0 +1,276 @@
+//! Bilinear grid sampling, the warp of every self-supervised step, against an oracle written
+//! here from PyTorch's definition in f64: values, and the gradients with respect to the image
+//! and the grid, for both padding modes the trainer uses (zeros for the photometric warp,
+//! border for L_dc) and both corner conventions. On an autodiff device the gradients come from
+//! the vendored burn-flex's analytic backward (third_party/README.md); without it burn
+//! differentiated a decomposition into some fifty primitive ops. And the loss curve: fifty
+//! self-supervised steps give the losses that the decomposition gave, to 1e-4 relative.
+
+mod common;
+
+use burn::prelude::*;
+use burn::tensor::ops::{GridSampleOptions, GridSamplePaddingMode, InterpolateMode};
+use common::{log, self_supervised, serial, values, woodscape_fixture};
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+use svdist_trainer::self_supervised::PoseSource;
+use svdist_trainer::training::train;
+
+fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
+}
+
+struct Case {
+    /// `[n, c, h, w]`
+    image: Vec<f64>,
+    dims: [usize; 4],
+    /// `[n, ho, wo, 2]`
+    grid: Vec<f64>,
+    out: [usize; 2],
+    /// The upstream gradient, `[n, c, ho, wo]`: the loss is Σ out · weight.
+    weight: Vec<f64>,
+}
+
+/// What PyTorch's `grid_sample(mode="bilinear")` gives: the output, d loss / d image and
+/// d loss / d grid.
+fn oracle(case: &Case, padding: GridSamplePaddingMode, align_corners: bool) -> [Vec<f64>; 3] {
+    let [n, c, h, w] = case.dims;
+    let [ho, wo] = case.out;
+    let mut out = vec![0.0; n * c * ho * wo];
+    let mut d_image = vec![0.0; case.image.len()];
+    let mut d_grid = vec![0.0; case.grid.len()];
+    for b in 0..n {
+        for p in 0..ho * wo {
+            let g = &case.grid[(b * ho * wo + p) * 2..][..2];
+            // Per axis: the unnormalised coordinate and its derivative with respect to g.
+            let axis = |g: f64, size: usize| {
+                let (x, slope) = if align_corners {
+                    ((g + 1.0) / 2.0 * (size - 1) as f64, (size - 1) as f64 / 2.0)
+                } else {
+                    (((g + 1.0) * size as f64 - 1.0) / 2.0, size as f64 / 2.0)
+                };
+                match padding {
+                    GridSamplePaddingMode::Border if x < 0.0 => (0.0, 0.0),
+                    GridSamplePaddingMode::Border if x > (size - 1) as f64 => ((size - 1) as f64, 0.0),
+                    _ => (x, slope),
+                }
+            };
+            let (x, sx) = axis(g[0], w);
+            let (y, sy) = axis(g[1], h);
+            let (x0, y0) = (x.floor(), y.floor());
+            let (fx, fy) = (x - x0, y - y0);
+            // Corner (i, j) at (x0 + i, y0 + j), its weight and the weight's derivatives.
+            let corners = [
+                (0.0, 0.0, (1.0 - fx) * (1.0 - fy), -(1.0 - fy), -(1.0 - fx)),
+                (1.0, 0.0, fx * (1.0 - fy), 1.0 - fy, -fx),
+                (0.0, 1.0, (1.0 - fx) * fy, -fy, 1.0 - fx),
+                (1.0, 1.0, fx * fy, fy, fx),
+            ];
+            for ch in 0..c {
+                let upstream = case.weight[(b * c + ch) * ho * wo + p];
+                let (mut value, mut dx, mut dy) = (0.0, 0.0, 0.0);
+                for &(i, j, wt, dwx, dwy) in &corners {
+                    let (mut cx, mut cy) = (x0 + i, y0 + j);
+                    if padding == GridSamplePaddingMode::Border {
+                        cx = cx.clamp(0.0, (w - 1) as f64);
+                        cy = cy.clamp(0.0, (h - 1) as f64);
+                    }
+                    if cx < 0.0 || cy < 0.0 || cx >= w as f64 || cy >= h as f64 {
+                        continue;
+                    }
+                    let at = ((b * c + ch) * h + cy as usize) * w + cx as usize;
+                    let v = case.image[at];
+                    value += wt * v;
+                    dx += dwx * v;
+                    dy += dwy * v;
+                    d_image[at] += upstream * wt;
+                }
+                out[(b * c + ch) * ho * wo + p] = value;
+                d_grid[(b * ho * wo + p) * 2] += upstream * dx * sx;
+                d_grid[(b * ho * wo + p) * 2 + 1] += upstream * dy * sy;
+            }
+        }
+    }
+    [out, d_image, d_grid]
+}
+
+fn random_case(rng: &mut ChaCha8Rng) -> Case {
+    let dims = [2, 3, 7, 9];
+    let out = [5, 6];
+    let image = (0..dims.iter().product::<usize>())
+        .map(|_| uniform(rng, -1.0, 1.0))
+        .collect();
+    // Beyond [−1, 1] on both sides: zeros padding fades out there and border padding clamps.
+    let grid = (0..dims[0] * out[0] * out[1] * 2)
+        .map(|_| uniform(rng, -1.3, 1.3))
+        .collect();
+    let weight = (0..dims[0] * dims[1] * out[0] * out[1])
+        .map(|_| uniform(rng, -1.0, 1.0))
+        .collect();
+    Case {
+        image,
+        dims,
+        grid,
+        out,
+        weight,
+    }
+}
+
+fn tensor<const D: usize>(data: &[f64], shape: [usize; D], device: &Device) -> Tensor<D> {
+    let data: Vec<f32> = data.iter().map(|&x| x as f32).collect();
+    Tensor::from_data(TensorData::new(data, shape), device)
+}
+
+fn worst(got: &[f32], want: &[f64]) -> f64 {
+    assert_eq!(got.len(), want.len());
+    got.iter()
+        .zip(want)
+        .map(|(&g, &w)| (g as f64 - w).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn bilinear_sampling_and_its_gradients_match_the_oracle() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let autodiff = Device::flex().autodiff();
+    let plain = Device::flex();
+    for padding in [GridSamplePaddingMode::Zeros, GridSamplePaddingMode::Border] {
+        for align_corners in [false, true] {
+            let mut case = random_case(&mut rng);
+            // The oracle reads the grid as the f32 the kernel gets.
+            case.grid.iter_mut().for_each(|g| *g = *g as f32 as f64);
+            case.image.iter_mut().for_each(|g| *g = *g as f32 as f64);
+            case.weight.iter_mut().for_each(|g| *g = *g as f32 as f64);
+            let [want_out, want_image, want_grid] = oracle(&case, padding, align_corners);
+            let options = GridSampleOptions::new(InterpolateMode::Bilinear)
+                .with_padding_mode(padding)
+                .with_align_corners(align_corners);
+            let [n, c, _, _] = case.dims;
+            let [ho, wo] = case.out;
+
+            let image = tensor(&case.image, case.dims, &autodiff).require_grad();
+            let grid = tensor(&case.grid, [n, ho, wo, 2], &autodiff).require_grad();
+            let weight = tensor(&case.weight, [n, c, ho, wo], &autodiff);
+            let out = image.clone().grid_sample_2d(grid.clone(), options.clone());
+            let grads = (out.clone() * weight).sum().backward();
+            let label = format!("{padding:?}, align_corners {align_corners}");
+            let errors = [
+                worst(&values(out), &want_out),
+                worst(&values(image.grad(&grads).unwrap()), &want_image),
+                worst(&values(grid.grad(&grads).unwrap()), &want_grid),
+            ];
+            eprintln!(
+                "{label}: worst |burn − oracle| of output, d image, d grid: {:.1e} {:.1e} {:.1e}",
+                errors[0], errors[1], errors[2]
+            );
+            assert!(errors[0] < 1e-6, "{label}: output off by {}", errors[0]);
+            assert!(errors[1] < 1e-6, "{label}: d image off by {}", errors[1]);
+            // Grid gradients are of order size/2 · |image| · |weight| · c ≈ 10.
+            assert!(errors[2] < 1e-5, "{label}: d grid off by {}", errors[2]);
+
+            // Only the grid requires a gradient (the photometric warp's case): the same grid
+            // gradient, and the image has none.
+            let image = tensor(&case.image, case.dims, &autodiff);
+            let grid = tensor(&case.grid, [n, ho, wo, 2], &autodiff).require_grad();
+            let weight = tensor(&case.weight, [n, c, ho, wo], &autodiff);
+            let grads = (image.clone().grid_sample_2d(grid.clone(), options.clone()) * weight)
+                .sum()
+                .backward();
+            assert!(image.grad(&grads).is_none());
+            let e = worst(&values(grid.grad(&grads).unwrap()), &want_grid);
+            assert!(e < 1e-5, "{label}: d grid alone off by {e}");
+
+            // The plain CPU backend samples the same values.
+            let out = tensor(&case.image, case.dims, &plain)
+                .grid_sample_2d(tensor(&case.grid, [n, ho, wo, 2], &plain), options);
+            let e = worst(&values(out), &want_out);
+            assert!(e < 1e-6, "{label}: the plain backend's output off by {e}");
+        }
+    }
+}
+
+/// The loss of each of fifty self-supervised steps (the WoodScape fixture, the pose network, the
+/// default three-level pyramid, and L_dc at weight 0.1, which samples the source distance with
+/// border padding) as the reference decomposition gave them: recorded with this build made to
+/// take the decomposition (`has_grid_sample_2d_backward` false), which is what burn ran before.
+/// Auto-masking is off: at the untrained pose network's near-identity motion the warped and the
+/// unwarped source match almost everywhere, and which one is nearer flips with the last bit of
+/// a sample (the first step's loss moved by 1.6 % with it); the masked comparison is not a
+/// continuous function of the warp, so no float tolerance could hold across two kernels.
+const REFERENCE_LOSSES: [f64; 50] = [
+    3.094769239425659,
+    3.0669729709625244,
+    3.0581676959991455,
+    3.0555074214935303,
+    3.0538926124572754,
+    3.0520718097686768,
+    3.0503532886505127,
+    3.0484461784362793,
+    3.046557903289795,
+    3.0448405742645264,
+    3.0430710315704346,
+    3.041982412338257,
+    3.0406947135925293,
+    3.0394108295440674,
+    3.037914276123047,
+    3.0361239910125732,
+    3.0339672565460205,
+    3.031381130218506,
+    3.028475046157837,
+    3.024602174758911,
+    3.019808769226074,
+    3.013871192932129,
+    3.006484031677246,
+    2.9974825382232666,
+    2.98681378364563,
+    2.974555253982544,
+    2.961470127105713,
+    2.9469385147094727,
+    2.9292917251586914,
+    2.9099791049957275,
+    2.886176824569702,
+    2.8573803901672363,
+    2.825018405914306,
+    2.795980930328369,
+    2.7706778049468994,
+    2.756873846054077,
+    2.7567803859710693,
+    2.7566919326782227,
+    2.756621837615967,
+    2.756572723388672,
+    2.756530523300171,
+    2.7564890384674072,
+    2.7564570903778076,
+    2.7564265727996826,
+    2.756396532058716,
+    2.7563633918762207,
+    2.756331205368042,
+    2.756305456161499,
+    2.7562828063964844,
+    2.756260633468628,
+];
+
+#[test]
+fn fifty_self_supervised_steps_keep_the_losses_of_the_decomposition() {
+    let _serial = serial();
+    let run = tempfile::tempdir().unwrap();
+    let mut config = self_supervised(50, PoseSource::Net);
+    config.self_supervised.distance_consistency = 0.1;
+    config.self_supervised.auto_mask = false;
+    train(woodscape_fixture(), run.path(), &config, false, &Device::flex()).unwrap();
+    let losses: Vec<f64> = log(run.path()).iter().map(|l| l["loss"].as_f64().unwrap()).collect();
+    eprintln!("losses: {losses:?}");
+    assert_eq!(losses.len(), REFERENCE_LOSSES.len());
+    for (step, (got, want)) in losses.iter().zip(REFERENCE_LOSSES).enumerate() {
+        assert!(
+            (got - want).abs() <= 1e-4 * want.abs(),
+            "step {}: loss {got}, the decomposition gave {want}",
+            step + 1
+        );
+    }
+    // The curve is not flat: a comparison of constants would prove nothing.
+    assert!(
+        REFERENCE_LOSSES[49] < 0.98 * REFERENCE_LOSSES[0],
+        "{REFERENCE_LOSSES:?}"
+    );
+}
