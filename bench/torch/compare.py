@@ -33,6 +33,11 @@ def main():
     p.add_argument("--steps", type=int, default=12, help="measured steps per framework (interleaved)")
     p.add_argument("--warmup", type=int, default=2)
     p.add_argument("--grid-iters", type=int, default=20)
+    p.add_argument("--ssl-steps", type=int, default=8,
+                   help="measured self-supervised steps per framework (view synthesis of two sources, the losses)")
+    p.add_argument("--burn-binary", default=None,
+                   help="a prebuilt train_step to run instead of building this tree's (e.g. an older build; "
+                        "one without the `ssl` command needs --ssl-steps 0)")
     p.add_argument("--batch", type=int, default=4)
     p.add_argument("--width", type=int, default=256)
     p.add_argument("--height", type=int, default=192)
@@ -58,9 +63,12 @@ def main():
     build = ["cargo", "build", "--release", "-q", "-p", "svdist-bench", "--bin", "train_step"]
     if args.features:
         build += ["--features", args.features]
-    subprocess.run(build, cwd=ROOT, env=env, check=True)
+    binary = args.burn_binary
+    if binary is None:
+        subprocess.run(build, cwd=ROOT, env=env, check=True)
+        binary = ROOT / "target/release/train_step"
     burn = subprocess.Popen(
-        [str(ROOT / "target/release/train_step"), "--serve", "--warmup", str(args.warmup),
+        [str(binary), "--serve", "--warmup", str(args.warmup),
          "--grid-iters", str(args.grid_iters), "--batch", str(args.batch), "--size", f"{args.width}x{args.height}",
          "--base-channels", str(args.base_channels), "--blocks", args.blocks, "--device", args.device],
         cwd=ROOT, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -77,19 +85,24 @@ def main():
         ["--threads", str(args.threads), "--warmup", str(args.warmup), "--grid-iters", str(args.grid_iters),
          "--batch", str(args.batch), "--width", str(args.width), "--height", str(args.height),
          "--base-channels", str(args.base_channels), "--blocks", args.blocks, "--device", args.torch_device])
-    tb = svdistnet.setup(targs)
     header = json.loads(burn.stdout.readline())  # burn's warm-up is done
-
-    runs = {"burn": {"step": [], "grid": []}, "torch": {"step": [], "grid": []}}
+    tb = svdistnet.setup(targs)
     jobs = [("step", args.steps, ask, tb.step), ("grid", args.grid_iters, ask, tb.grid_sample)]
+    if args.ssl_steps > 0:
+        ts = svdistnet.SelfSupervised(tb.net, header["lens"], args.batch, svdistnet.DEVICE)
+        for _ in range(args.warmup):
+            ts.step()
+        jobs.append(("ssl", args.ssl_steps, ask, ts.step))
+
+    runs = {name: {kind: [] for kind, *_ in jobs} for name in ("burn", "torch")}
     for kind, n, burn_fn, torch_fn in jobs:
         for i in range(n):
             pair = [("burn", lambda: burn_fn(kind)), ("torch", torch_fn)]
             for name, fn in pair if i % 2 == 0 else pair[::-1]:
                 runs[name][kind].append(fn())
-            if kind == "step":
-                b, t = runs["burn"]["step"][-1], runs["torch"]["step"][-1]
-                print(f"step {i + 1}/{n}: burn {b['step_ms']:.0f} ms, torch {t['step_ms']:.0f} ms", flush=True)
+            if kind in ("step", "ssl"):
+                b, t = runs["burn"][kind][-1], runs["torch"][kind][-1]
+                print(f"{kind} {i + 1}/{n}: burn {b['step_ms']:.0f} ms, torch {t['step_ms']:.0f} ms", flush=True)
     burn.stdin.write("quit\n")
     burn.stdin.close()
     burn.wait()
@@ -103,6 +116,12 @@ def main():
         out["grid_sample_cpu_ms"] = med(g, "cpu_ms")
         out["step_ms_all"] = [r["step_ms"] for r in s]
         out["loss_first_last"] = [s[0]["loss"], s[-1]["loss"]]
+        if runs[name].get("ssl"):
+            ssl = runs[name]["ssl"]
+            for key in ("step_ms", "forward_ms", "backward_ms", "optimizer_ms", "cpu_ms"):
+                out["ssl_" + key] = med(ssl, key)
+            out["ssl_step_ms_all"] = [r["step_ms"] for r in ssl]
+            out["ssl_loss_first_last"] = [ssl[0]["loss"], ssl[-1]["loss"]]
         return out
 
     b = summary("burn", header["framework"], header["params"])
@@ -135,6 +154,13 @@ def main():
         "optimizer_ratio": b["optimizer_ms"] / t["optimizer_ms"],
         "grid_sample_ratio_burn_over_torch": b["grid_sample_ms"] / t["grid_sample_ms"],
         "grid_sample_cpu_ratio": b["grid_sample_cpu_ms"] / t["grid_sample_cpu_ms"],
+        "ssl_step_ratio_burn_over_torch": b["ssl_step_ms"] / t["ssl_step_ms"] if "ssl_step_ms" in b else None,
+        "ssl_step_ratio_paired_median": statistics.median(
+            x["step_ms"] / y["step_ms"] for x, y in zip(runs["burn"].get("ssl", []), runs["torch"].get("ssl", []))
+        ) if runs["burn"].get("ssl") else None,
+        "ssl_forward_ratio": b["ssl_forward_ms"] / t["ssl_forward_ms"] if "ssl_step_ms" in b else None,
+        "ssl_backward_ratio": b["ssl_backward_ms"] / t["ssl_backward_ms"] if "ssl_step_ms" in b else None,
+        "burn_binary": str(args.burn_binary) if args.burn_binary else None,
         "burn": b,
         "torch": t,
     }
@@ -146,7 +172,9 @@ def main():
         x = report[name]
         print(f"{name:5s} {x['framework']}: params {x['params']}, step {x['step_ms']:.0f} ms "
               f"(forward {x['forward_ms']:.0f}, backward {x['backward_ms']:.0f}, optimizer {x['optimizer_ms']:.1f}; "
-              f"CPU {x['cpu_ms']:.0f} ms), grid sample fwd+bwd {x['grid_sample_ms']:.1f} ms")
+              f"CPU {x['cpu_ms']:.0f} ms), grid sample fwd+bwd {x['grid_sample_ms']:.1f} ms"
+              + (f", self-supervised step {x['ssl_step_ms']:.0f} ms (forward {x['ssl_forward_ms']:.0f}, "
+                 f"backward {x['ssl_backward_ms']:.0f})" if "ssl_step_ms" in x else ""))
     print(f"wrote {out.relative_to(ROOT)}")
 
 

@@ -21,6 +21,7 @@ SAN's encoder and the semantically guided (pixel-adaptive) decoder.
 
 import argparse
 import json
+import math
 import re
 import statistics
 import time
@@ -359,6 +360,165 @@ class Bench:
         total = sum(e.self_cpu_time_total for e in events)
         rows = sorted(events, key=lambda e: e.self_cpu_time_total, reverse=True)[:15]
         return [{"op": e.key, "percent": 100.0 * e.self_cpu_time_total / total} for e in rows]
+
+
+IMAGE_MEAN, IMAGE_STD = 0.45, 0.225
+INVALID = 1e6
+
+
+def unit_range(x):
+    return x * IMAGE_STD + IMAGE_MEAN
+
+
+def box(x, k):
+    """k×k mean with reflection padding (svdist's `mu` in SSIM and the pyramid's blur)."""
+    p = k // 2
+    return F.avg_pool2d(F.pad(x, (p, p, p, p), mode="reflect"), k, stride=1)
+
+
+def dssim(x, y):
+    c1, c2 = 0.01 ** 2, 0.03 ** 2
+    mx, my = box(x, 3), box(y, 3)
+    sx = box(x * x, 3) - mx * mx
+    sy = box(y * y, 3) - my * my
+    sxy = box(x * y, 3) - mx * my
+    ssim = (2 * mx * my + c1) * (2 * sxy + c2) / ((mx * mx + my * my + c1) * (sx + sy + c2))
+    return ((1 - ssim) / 2).clamp(0, 1)
+
+
+def robust(x, alpha=1.0, c=0.01):
+    """Barron's general loss ρ(x, α, c) for α ∉ {0, 2, ±∞}, as svdist's `rho_of_scaled`."""
+    half_z2 = 0.5 * (x / c) ** 2
+    b = abs(alpha - 2.0)
+    return b / alpha * torch.expm1(alpha / 2 * torch.log1p(half_z2 * 2 / b))
+
+
+def reconstruction_error(target, image, tau=0.85):
+    return tau * dssim(target, image).mean(1, keepdim=True) + (1 - tau) * robust(target - image).mean(1, keepdim=True)
+
+
+def reconstruction_loss(target, sources):
+    """L_r over `sources` [(warped, unwarped, valid)]: per-pixel minimum over the warped sources,
+    auto-masked by the unwarped ones, the mean over the counted pixels (svdist's
+    `reconstruction_loss`)."""
+    warped = torch.cat([reconstruction_error(target, w).masked_fill(v <= 0.5, INVALID) for w, _, v in sources], 1)
+    identity = torch.cat([reconstruction_error(target, u) for _, u, _ in sources], 1)
+    minimum = warped.min(1, keepdim=True).values
+    counted = (minimum < INVALID) & (minimum < identity.min(1, keepdim=True).values)
+    counted = counted.float()
+    return (minimum * counted).sum() / counted.sum().clamp_min(1.0)
+
+
+def smoothness(distance, image):
+    inverse = 1.0 / distance
+    disp = inverse / (inverse.mean((2, 3), keepdim=True) + 1e-7)
+
+    def grads(x):
+        return (x[..., :, :-1] - x[..., :, 1:]).abs(), (x[..., :-1, :] - x[..., 1:, :]).abs()
+
+    (dx, dy), (ix, iy) = grads(disp), grads(image)
+    return (dx * torch.exp(-ix.mean(1, keepdim=True))).mean() + (dy * torch.exp(-iy.mean(1, keepdim=True))).mean()
+
+
+class Lens:
+    """WoodScape's polynomial lens ρ(θ) = k1·θ + … + k4·θ⁴ with svdist's affine, from the `lens`
+    that `train_step` reports; the unit ray of every pixel centre by Newton on ρ."""
+
+    def __init__(self, lens, device):
+        self.k, self.theta_max = lens["k"], lens["theta_max"]
+        self.fx, self.fy, self.cx, self.cy = lens["fx"], lens["fy"], lens["cx"], lens["cy"]
+        self.w, self.h = lens["width"], lens["height"]
+        v, u = torch.meshgrid(torch.arange(self.h, dtype=torch.float64), torch.arange(self.w, dtype=torch.float64),
+                              indexing="ij")
+        mx, my = (u - self.cx) / self.fx, (v - self.cy) / self.fy
+        rho = torch.sqrt(mx * mx + my * my)
+        theta = rho / self.k[0]
+        for _ in range(30):
+            f = sum(k * theta ** (i + 1) for i, k in enumerate(self.k)) - rho
+            df = sum((i + 1) * k * theta ** i for i, k in enumerate(self.k))
+            theta = theta - f / df
+        s = torch.where(rho > 0, torch.sin(theta) / rho.clamp_min(1e-12), torch.ones_like(rho))
+        rays = torch.stack([mx * s, my * s, torch.cos(theta)])
+        valid = (theta <= self.theta_max) & torch.isfinite(theta)
+        self.rays = (rays * valid).float()[None].to(device)
+        self.valid = valid.float()[None, None].to(device)
+
+    def project(self, points):
+        """Grid [n, h, w, 2] (align_corners false) and in-view mask [n, 1, h, w] of camera-frame
+        points [n, 3, h, w], as svdist's `LensTensor::project`."""
+        x, y, z = points[:, 0:1], points[:, 1:2], points[:, 2:3]
+        chi2 = x * x + y * y
+        on_axis = chi2 <= 1e-12
+        chi = chi2.masked_fill(on_axis, 1.0).sqrt()
+        theta = torch.atan2(chi.masked_fill(on_axis, 0.0), z)
+        t = theta.clamp(0.0, self.theta_max)
+        rho = t * (self.k[0] + t * (self.k[1] + t * (self.k[2] + t * self.k[3])))
+        scale = torch.where(on_axis, self.k[0] / z.masked_fill(~on_axis, 1.0), rho / chi)
+        u = x * scale * self.fx + self.cx
+        v = y * scale * self.fy + self.cy
+        in_view = (theta <= self.theta_max) & (u >= -0.5) & (u < self.w - 0.5) & (v >= -0.5) & (v < self.h - 0.5)
+        grid = torch.cat([(2 * u + 1) / self.w - 1, (2 * v + 1) / self.h - 1], 1).permute(0, 2, 3, 1)
+        return grid, in_view.float()
+
+
+class SelfSupervised:
+    """The self-supervised step of svdist's trainer with ground-truth poses and the default
+    objective (bench/src/bin/train_step.rs, `ssl`): the distance network on I_t, both sources
+    I_{t−1}, I_{t+1} warped into the target through the predicted distance, the three-level
+    photometric pyramid (box blurs of 1, 3, 7 px) of the robust + DSSIM error with auto-masking
+    and the per-pixel minimum over sources, and the edge-aware smoothness at 1e-3; backward, Adam."""
+
+    def __init__(self, net, lens, batch, device, levels=3):
+        self.net, self.levels = net, levels
+        self.opt = torch.optim.Adam(net.parameters(), lr=4e-4, betas=(0.9, 0.999), eps=1e-5)
+        self.lens = Lens(lens, device)
+        h, w = self.lens.h, self.lens.w
+        self.image = torch.randn(batch, 3, h, w, device=device)
+        self.ct = [torch.rand(batch, CT_CHANNELS, h >> k, w >> k, device=device) * 2 - 1 for k in range(5)]
+        self.sources = []
+        for sign in (-1.0, 1.0):
+            a = sign * 0.02
+            r = torch.tensor([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]],
+                             dtype=torch.float32, device=device)
+            t = torch.tensor([0.0, 0.0, -sign * 0.5], device=device)
+            self.sources.append((torch.randn(batch, 3, h, w, device=device), r.expand(batch, 3, 3), t.expand(batch, 3)))
+
+    def loss(self):
+        distance = self.net(self.image, self.ct)
+        target = unit_range(self.image)
+        n, _, h, w = distance.shape
+        points = (self.lens.rays * distance).reshape(n, 3, h * w)
+        per_level = [[] for _ in range(self.levels)]
+        for image, r, t in self.sources:
+            unwarped = unit_range(image)
+            bands = [unwarped if l == 0 else box(unwarped, 2 ** (l + 1) - 1) for l in range(self.levels)]
+            moved = (torch.bmm(r, points) + t[:, :, None]).reshape(n, 3, h, w)
+            grid, in_view = self.lens.project(moved)
+            warped = F.grid_sample(torch.cat(bands, 1), grid, mode="bilinear", padding_mode="zeros",
+                                   align_corners=False)
+            valid = in_view * self.lens.valid
+            for l in range(self.levels):
+                per_level[l].append((warped[:, 3 * l:3 * l + 3], bands[l], valid))
+        photometric = torch.stack([
+            reconstruction_loss(target if l == 0 else box(target, 2 ** (l + 1) - 1), s)
+            for l, s in enumerate(per_level)]).mean()
+        return photometric + 1e-3 * smoothness(distance, target)
+
+    def step(self):
+        sync()
+        c0, t0 = time.process_time(), time.perf_counter()
+        loss = self.loss()
+        value = loss.item()
+        t1 = time.perf_counter()
+        loss.backward()
+        sync()
+        t2 = time.perf_counter()
+        self.opt.step()
+        self.opt.zero_grad(set_to_none=True)
+        sync()
+        c3, t3 = time.process_time(), time.perf_counter()
+        return {"step_ms": (t3 - t0) * 1e3, "forward_ms": (t1 - t0) * 1e3, "backward_ms": (t2 - t1) * 1e3,
+                "optimizer_ms": (t3 - t2) * 1e3, "cpu_ms": (c3 - c0) * 1e3, "loss": value}
 
 
 def parser():

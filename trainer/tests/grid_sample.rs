@@ -191,63 +191,69 @@ fn bilinear_sampling_and_its_gradients_match_the_oracle() {
 
 /// The loss of each of fifty self-supervised steps (the WoodScape fixture, the pose network, the
 /// default three-level pyramid, and L_dc at weight 0.1, which samples the source distance with
-/// border padding) as the reference decomposition gave them: recorded with this build made to
-/// take the decomposition (`has_grid_sample_2d_backward` false), which is what burn ran before.
-/// Auto-masking is off: at the untrained pose network's near-identity motion the warped and the
-/// unwarped source match almost everywhere, and which one is nearer flips with the last bit of
-/// a sample (the first step's loss moved by 1.6 % with it); the masked comparison is not a
-/// continuous function of the warp, so no float tolerance could hold across two kernels.
+/// border padding) as burn gave them before the vendored kernels: recorded with this build made
+/// to take the reference decomposition (`has_grid_sample_2d_backward` false) and the general
+/// average-pooling loop (no box path), which is what burn ran before.
+///
+/// Two settings keep the comparison a test of the kernels rather than of chaos:
+/// - Auto-masking is off. At the untrained pose network's near-identity motion the warped and
+///   the unwarped source match almost everywhere, and which one is nearer flips with the last
+///   bit of a sample (the first step's loss moved by 1.6 % with it): the masked loss is not a
+///   continuous function of the warp.
+/// - The learning rate is 1e-4. Adam scales every parameter's step by its own gradient's size,
+///   so rounding noise in the smallest gradients becomes full steps: at the default 4e-4 the two
+///   builds' curves drifted apart to 1.1e-4 by step 25, at 1e-4 to 4e-6.
 const REFERENCE_LOSSES: [f64; 50] = [
     3.094769239425659,
-    3.0669729709625244,
-    3.0581676959991455,
-    3.0555074214935303,
-    3.0538926124572754,
-    3.0520718097686768,
-    3.0503532886505127,
-    3.0484461784362793,
-    3.046557903289795,
-    3.0448405742645264,
-    3.0430710315704346,
-    3.041982412338257,
-    3.0406947135925293,
-    3.0394108295440674,
-    3.037914276123047,
-    3.0361239910125732,
-    3.0339672565460205,
-    3.031381130218506,
-    3.028475046157837,
-    3.024602174758911,
-    3.019808769226074,
-    3.013871192932129,
-    3.006484031677246,
-    2.9974825382232666,
-    2.98681378364563,
-    2.974555253982544,
-    2.961470127105713,
-    2.9469385147094727,
-    2.9292917251586914,
-    2.9099791049957275,
-    2.886176824569702,
-    2.8573803901672363,
-    2.825018405914306,
-    2.795980930328369,
-    2.7706778049468994,
-    2.756873846054077,
-    2.7567803859710693,
-    2.7566919326782227,
-    2.756621837615967,
-    2.756572723388672,
-    2.756530523300171,
-    2.7564890384674072,
-    2.7564570903778076,
-    2.7564265727996826,
-    2.756396532058716,
-    2.7563633918762207,
-    2.756331205368042,
-    2.756305456161499,
-    2.7562828063964844,
-    2.756260633468628,
+    3.0779385566711426,
+    3.0670604705810547,
+    3.061347007751465,
+    3.0586373805999756,
+    3.057075023651123,
+    3.0561106204986572,
+    3.0555551052093506,
+    3.055131435394287,
+    3.054606676101685,
+    3.054020643234253,
+    3.053435802459717,
+    3.0529046058654785,
+    3.05234694480896,
+    3.051689863204956,
+    3.050929546356201,
+    3.0501534938812256,
+    3.0494134426116943,
+    3.0487141609191895,
+    3.048009157180786,
+    3.047327995300293,
+    3.046736001968384,
+    3.0461583137512207,
+    3.0455520153045654,
+    3.045077323913574,
+    3.04465389251709,
+    3.0442795753479004,
+    3.0439956188201904,
+    3.0437047481536865,
+    3.043454885482788,
+    3.0432024002075195,
+    3.0429515838623047,
+    3.0427191257476807,
+    3.042489767074585,
+    3.042263984680176,
+    3.042041301727295,
+    3.042018175125122,
+    3.041995048522949,
+    3.041971445083618,
+    3.04194712638855,
+    3.041923761367798,
+    3.041900157928467,
+    3.041876792907715,
+    3.0418529510498047,
+    3.0418293476104736,
+    3.0418057441711426,
+    3.0417821407318115,
+    3.0417585372924805,
+    3.041733980178833,
+    3.041710138320923,
 ];
 
 #[test]
@@ -257,6 +263,7 @@ fn fifty_self_supervised_steps_keep_the_losses_of_the_decomposition() {
     let mut config = self_supervised(50, PoseSource::Net);
     config.self_supervised.distance_consistency = 0.1;
     config.self_supervised.auto_mask = false;
+    config.learning_rate = 1e-4;
     train(woodscape_fixture(), run.path(), &config, false, &Device::flex()).unwrap();
     let losses: Vec<f64> = log(run.path()).iter().map(|l| l["loss"].as_f64().unwrap()).collect();
     eprintln!("losses: {losses:?}");
@@ -270,7 +277,7 @@ fn fifty_self_supervised_steps_keep_the_losses_of_the_decomposition() {
     }
     // The curve is not flat: a comparison of constants would prove nothing.
     assert!(
-        REFERENCE_LOSSES[49] < 0.98 * REFERENCE_LOSSES[0],
+        REFERENCE_LOSSES[49] < 0.99 * REFERENCE_LOSSES[0],
         "{REFERENCE_LOSSES:?}"
     );
 }

@@ -17,10 +17,13 @@ use burn::tensor::Distribution;
 use burn::tensor::ops::{GridSampleOptions, GridSamplePaddingMode, InterpolateMode};
 use clap::Parser;
 use serde_json::json;
+use svdist_camera::{Calibration, Pose};
 use svdist_trainer::DeviceKind;
-use svdist_trainer::camera_input::{CT_CHANNELS, CameraTensors};
+use svdist_trainer::camera_input::{CT_CHANNELS, CameraTensors, camera_channels};
+use svdist_trainer::data::{Item, Source, batch};
 use svdist_trainer::losses::supervised::log_l1;
 use svdist_trainer::model::{DistanceNet, ModelConfig};
+use svdist_trainer::self_supervised::{Mode, PoseSource, SelfSupervisedConfig, StepContext, Trainable, step_loss};
 
 #[derive(Parser)]
 struct Args {
@@ -45,6 +48,10 @@ struct Args {
     /// Skip the training step (grid sample only).
     #[arg(long)]
     no_step: bool,
+    /// Measured self-supervised steps (0: skip): the trainer's own `step_loss` with the default
+    /// objective and ground-truth poses, t − 1 and t + 1 of WoodScape's front lens.
+    #[arg(long, default_value_t = 0)]
+    ssl_steps: usize,
     /// After the warm-up, answer `step` / `grid` / `quit` lines on stdin with one JSON line each
     /// (bench/torch/compare.py interleaves single steps of burn and PyTorch this way).
     #[arg(long)]
@@ -120,6 +127,139 @@ struct Bench {
     valid: Tensor<4>,
     grid_image: Tensor<4>,
     grid: Tensor<4>,
+    ssl: SelfSupervised,
+}
+
+/// The self-supervised step of `svdist_trainer::training::train` (`--mode self-supervised
+/// --pose gt`, the default objective) on fixed random items: every item is WoodScape's front lens
+/// at the network size, with random images at t − 1, t and t + 1 and a 0.5 m forward motion with
+/// a small turn between frames.
+struct SelfSupervised {
+    trainable: Option<Trainable>,
+    optimizer: ModuleOptimizer,
+    items: Vec<Item>,
+    config: SelfSupervisedConfig,
+    step: usize,
+}
+
+/// WoodScape's front camera (the calibration fixture the trainer's tests use), resized.
+fn front_lens((w, h): (usize, usize)) -> Result<svdist_camera::Camera> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../datasets/tests/fixtures/woodscape/calibration_data/calibration/00000_FV.json"
+    );
+    let calibration = Calibration::load(path).with_context(|| format!("reading {path}"))?;
+    Ok(calibration.camera.resized(w as u32, h as u32)?)
+}
+
+/// The self-supervised step's lens, for the PyTorch reference of the same step.
+fn lens_json(camera: &svdist_camera::Camera) -> Result<serde_json::Value> {
+    let svdist_camera::Intrinsics::RadialPoly(m) = camera.intrinsics() else {
+        bail!("the bench lens is not WoodScape's polynomial model");
+    };
+    let a = camera.affine();
+    Ok(
+        json!({"k": [m.k1, m.k2, m.k3, m.k4], "fx": a.fx, "fy": a.fy, "cx": a.cx, "cy": a.cy,
+              "theta_max": camera.theta_max(), "width": camera.size().0, "height": camera.size().1}),
+    )
+}
+
+impl SelfSupervised {
+    fn new(model: &ModelConfig, b: usize, size: (usize, usize), device: &Device) -> Result<SelfSupervised> {
+        let lens = front_lens(size)?;
+        let ct = camera_channels(&lens, model.input())?;
+        let n = 3 * size.0 * size.1;
+        let random = |seed: u64| -> Vec<f32> {
+            // A fixed pseudo-random image, normalised like the data (mean 0, spread about 1).
+            let mut x = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+            (0..n)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    ((x >> 40) as f32 / (1u64 << 24) as f32) * 3.4 - 1.7
+                })
+                .collect()
+        };
+        let motion = |sign: f64| {
+            Pose::new(
+                glam::DQuat::from_rotation_y(sign * 0.02),
+                glam::DVec3::new(0.0, 0.0, -sign * 0.5),
+            )
+        };
+        let items = (0..b as u64)
+            .map(|i| Item {
+                name: format!("bench_{i}"),
+                camera: svdist_camera::CameraName::FV,
+                lens_set: None,
+                image: random(3 * i),
+                ct: ct.clone(),
+                distance: vec![0.0; size.0 * size.1],
+                valid: vec![false; size.0 * size.1],
+                lens: lens.clone(),
+                semantics: None,
+                ego_mask: None,
+                previous: Some(Source {
+                    image: random(3 * i + 1),
+                    camera_to_source: Some(motion(-1.0)),
+                    travelled: 0.5,
+                }),
+                next: Some(Source {
+                    image: random(3 * i + 2),
+                    camera_to_source: Some(motion(1.0)),
+                    travelled: 0.5,
+                }),
+            })
+            .collect();
+        let config = SelfSupervisedConfig {
+            pose: PoseSource::Gt,
+            ..Default::default()
+        };
+        Ok(SelfSupervised {
+            trainable: Some(Trainable::new(model, Mode::SelfSupervised, &config, device)),
+            optimizer: AdamConfig::new().init(),
+            items,
+            config,
+            step: 0,
+        })
+    }
+
+    /// Forward (network, view synthesis of both sources, the losses, the loss read back),
+    /// backward, Adam step. The batch is stacked from the items before the clock starts.
+    fn step(&mut self, device: &Device) -> Result<Step> {
+        let trainable = self.trainable.take().context("no model")?;
+        let refs: Vec<&Item> = self.items.iter().collect();
+        let stacked = batch(&refs, device);
+        self.step += 1;
+        sync(device)?;
+        let (c0, t0) = (cpu_ms(), Instant::now());
+        let cx = StepContext {
+            mode: Mode::SelfSupervised,
+            ss: &self.config,
+            seed: 0,
+            step: self.step,
+        };
+        let loss = step_loss(&trainable, &refs, stacked, &cx, device)?.total;
+        let value = scalar(loss.clone())?;
+        let t1 = Instant::now();
+        let grads = GradientsParams::from_grads(loss.backward(), &trainable);
+        sync(device)?;
+        let t2 = Instant::now();
+        self.trainable = Some(self.optimizer.step(4e-4, trainable, grads));
+        sync(device)?;
+        let (c3, t3) = (cpu_ms(), Instant::now());
+        if !value.is_finite() {
+            bail!("the self-supervised loss became {value}");
+        }
+        Ok(Step {
+            forward: ms(t1 - t0),
+            backward: ms(t2 - t1),
+            optimizer: ms(t3 - t2),
+            total: ms(t3 - t0),
+            cpu: c3 - c0,
+            loss: value,
+        })
+    }
 }
 
 impl Bench {
@@ -136,6 +276,7 @@ impl Bench {
         device.seed(args.seed);
         let model = config.init(device);
         let b = args.batch;
+        let ssl = SelfSupervised::new(&config, b, (w, h), device)?;
         let uniform =
             |shape: [usize; 4], lo: f64, hi: f64| Tensor::<4>::random(shape, Distribution::Uniform(lo, hi), device);
         Ok(Bench {
@@ -150,6 +291,7 @@ impl Bench {
             grid_image: uniform([b, 3, h, w], 0.0, 1.0),
             // Some samples land outside [-1, 1], where zeros padding applies.
             grid: uniform([b, h, w, 2], -1.1, 1.1),
+            ssl,
         })
     }
 
@@ -216,6 +358,7 @@ fn serve(bench: &mut Bench, header: serde_json::Value) -> Result<()> {
     for line in std::io::stdin().lock().lines() {
         let reply = match line?.trim() {
             "step" => step_json(&bench.step()?),
+            "ssl" => step_json(&bench.ssl.step(&bench.device)?),
             "grid" => {
                 let (wall, cpu) = bench.grid_sample()?;
                 json!({"grid_sample_ms": wall, "cpu_ms": cpu})
@@ -249,6 +392,7 @@ fn main() -> Result<()> {
     });
     let mut bench = Bench::new(&args, size, &device)?;
     report["params"] = json!(bench.params);
+    report["lens"] = lens_json(&front_lens(size)?)?;
     report["warmup"] = json!(args.warmup);
     let steps = if args.no_step { 0 } else { args.warmup };
     for _ in 0..steps {
@@ -256,6 +400,11 @@ fn main() -> Result<()> {
     }
     for _ in 0..2.min(args.grid_iters) {
         bench.grid_sample()?;
+    }
+    if args.serve || args.ssl_steps > 0 {
+        for _ in 0..args.warmup {
+            bench.ssl.step(&device)?;
+        }
     }
     if args.serve {
         return serve(&mut bench, report);
@@ -271,6 +420,18 @@ fn main() -> Result<()> {
         report["cpu_ms"] = json!(median(&col(|s| s.cpu)));
         report["step_ms_all"] = json!(col(|s| s.total));
         report["loss_first_last"] = json!([t.first().map(|s| s.loss), t.last().map(|s| s.loss)]);
+    }
+    if args.ssl_steps > 0 {
+        let t: Vec<Step> = (0..args.ssl_steps)
+            .map(|_| bench.ssl.step(&device))
+            .collect::<Result<_>>()?;
+        let col = |f: fn(&Step) -> f64| t.iter().map(f).collect::<Vec<f64>>();
+        report["ssl_steps"] = json!(args.ssl_steps);
+        report["ssl_step_ms"] = json!(median(&col(|s| s.total)));
+        report["ssl_forward_ms"] = json!(median(&col(|s| s.forward)));
+        report["ssl_backward_ms"] = json!(median(&col(|s| s.backward)));
+        report["ssl_optimizer_ms"] = json!(median(&col(|s| s.optimizer)));
+        report["ssl_loss_first_last"] = json!([t.first().map(|s| s.loss), t.last().map(|s| s.loss)]);
     }
     if args.grid_iters > 0 {
         let g: Vec<f64> = (0..args.grid_iters)
