@@ -387,10 +387,13 @@ def dssim(x, y):
 
 
 def robust(x, alpha=1.0, c=0.01):
-    """Barron's general loss ρ(x, α, c) for α ∉ {0, 2, ±∞}, as svdist's `rho_of_scaled`."""
-    half_z2 = 0.5 * (x / c) ** 2
+    """Barron's general loss ρ(x, α, c), as svdist's `rho_of_scaled`: at α = 1 (the default)
+    Charbonnier's z² / (√(z² + 1) + 1), otherwise the general formula (α ∉ {0, 2, ±∞})."""
+    z2 = (x / c) ** 2
+    if alpha == 1.0:
+        return z2 / (torch.sqrt(z2 + 1) + 1)
     b = abs(alpha - 2.0)
-    return b / alpha * torch.expm1(alpha / 2 * torch.log1p(half_z2 * 2 / b))
+    return b / alpha * torch.expm1(alpha / 2 * torch.log1p(z2 / b))
 
 
 def reconstruction_error(target, image, tau=0.85):

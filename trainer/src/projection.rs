@@ -190,21 +190,51 @@ pub fn grid_to_pixel(grid: Tensor<4>, width: u32, height: u32) -> Tensor<4> {
 /// The unit ray of every pixel centre, `[1, 3, h, w]`, and its validity `[1, 1, h, w]` (0 outside
 /// the lens's field of view, where the ray is zero), from the camera crate's exact ray table.
 pub fn rays(camera: &Camera, device: &Device) -> (Tensor<4>, Tensor<4>) {
-    let table = RayTable::new(camera);
-    let (w, h) = (table.width as usize, table.height as usize);
-    let n = w * h;
-    let mut xyz = vec![0.0f32; 3 * n];
-    let mut valid = vec![0.0f32; n];
-    for (i, r) in table.rays.iter().enumerate() {
-        for c in 0..3 {
-            xyz[c * n + i] = r[c];
-        }
-        valid[i] = r[3];
-    }
+    let (xyz, valid) = ray_channels(camera);
+    let (w, h) = camera.size();
+    let (w, h) = (w as usize, h as usize);
     (
-        Tensor::from_data(TensorData::new(xyz, [1, 3, h, w]), device),
-        Tensor::from_data(TensorData::new(valid, [1, 1, h, w]), device),
+        Tensor::from_data(TensorData::new(xyz.to_vec(), [1, 3, h, w]), device),
+        Tensor::from_data(TensorData::new(valid.to_vec(), [1, 1, h, w]), device),
     )
+}
+
+/// The lenses whose ray channels are kept: every self-supervised step needs the rays of its
+/// batch's lenses, and inverting ρ(θ) at every pixel is work the step should not repeat (a
+/// training run meets a few lenses, again and again).
+const RAY_CACHE: usize = 16;
+
+type RayChannels = (std::sync::Arc<[f32]>, std::sync::Arc<[f32]>);
+
+/// x, y, z channel-major and the validity of every pixel's ray, from a small per-thread cache.
+fn ray_channels(camera: &Camera) -> RayChannels {
+    thread_local! {
+        static CACHE: std::cell::RefCell<Vec<(Camera, RayChannels)>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    CACHE.with_borrow_mut(|cache| {
+        if let Some(i) = cache.iter().position(|(c, _)| c == camera) {
+            let hit = cache.remove(i);
+            let rays = hit.1.clone();
+            cache.push(hit);
+            return rays;
+        }
+        let table = RayTable::new(camera);
+        let n = table.rays.len();
+        let mut xyz = vec![0.0f32; 3 * n];
+        let mut valid = vec![0.0f32; n];
+        for (i, r) in table.rays.iter().enumerate() {
+            for c in 0..3 {
+                xyz[c * n + i] = r[c];
+            }
+            valid[i] = r[3];
+        }
+        if cache.len() == RAY_CACHE {
+            cache.remove(0);
+        }
+        let rays: RayChannels = (xyz.into(), valid.into());
+        cache.push((*camera, rays.clone()));
+        rays
+    })
 }
 
 /// Camera-frame points of the target pixels: unit ray × Euclidean distance (DESIGN: distance is

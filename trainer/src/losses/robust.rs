@@ -28,6 +28,12 @@ pub fn rho_of_scaled<const D: usize>(z: Tensor<D>, alpha: f64) -> Tensor<D> {
         half_z2
     } else if alpha == 0.0 {
         half_z2.log1p()
+    } else if alpha == 1.0 {
+        // Charbonnier: √(z² + 1) − 1, as z² / (√(z² + 1) + 1) so that small z keeps its digits.
+        // The same value as the general branch, without its log1p and expm1, the dearest ops of
+        // a self-supervised step on a CPU.
+        let z2 = half_z2.mul_scalar(2.0);
+        z2.clone() / z2.add_scalar(1.0).sqrt().add_scalar(1.0)
     } else if alpha == f64::NEG_INFINITY {
         expm1(half_z2.neg()).neg()
     } else if alpha == f64::INFINITY {
@@ -168,6 +174,8 @@ mod tests {
         check(-1e-6, 1.0, |z| (0.5 * z * z + 1.0).ln());
         check(2.0 + 1e-6, 1.0, |z| 0.5 * z * z);
         check(2.0 - 1e-6, 1.0, |z| 0.5 * z * z);
+        check(1.0 + 1e-6, 1.0, |z| (z * z + 1.0).sqrt() - 1.0);
+        check(1.0 - 1e-6, 0.3, |z| (z * z + 1.0).sqrt() - 1.0);
         check(-1e6, 1.0, |z| 1.0 - (-0.5 * z * z).exp());
         // And agree with the closed form at an α that is no special case.
         check(0.5, 0.7, |z| {
