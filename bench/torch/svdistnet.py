@@ -302,6 +302,25 @@ def median(v):
     return statistics.median(v) if v else float("nan")
 
 
+def timed_step(loss_fn, opt):
+    """One training step, timed: forward (`loss_fn`, read back with .item() as the training loop
+    does), backward, the optimiser's step."""
+    sync()
+    c0, t0 = time.process_time(), time.perf_counter()
+    loss = loss_fn()
+    value = loss.item()
+    t1 = time.perf_counter()
+    loss.backward()
+    sync()
+    t2 = time.perf_counter()
+    opt.step()
+    opt.zero_grad(set_to_none=True)
+    sync()
+    c3, t3 = time.process_time(), time.perf_counter()
+    return {"step_ms": (t3 - t0) * 1e3, "forward_ms": (t1 - t0) * 1e3, "backward_ms": (t2 - t1) * 1e3,
+            "optimizer_ms": (t3 - t2) * 1e3, "cpu_ms": (c3 - c0) * 1e3, "loss": value}
+
+
 class Bench:
     """The supervised step on a fixed random batch, and a grid-sample forward + backward, ready to
     be timed one at a time (bench/torch/compare.py interleaves them with burn's)."""
@@ -323,20 +342,7 @@ class Bench:
 
     def step(self):
         """Forward (network, loss, loss.item() as the training loop reads it), backward, Adam."""
-        sync()
-        c0, t0 = time.process_time(), time.perf_counter()
-        loss = log_l1(self.net(self.image, self.ct), self.distance, self.valid)
-        value = loss.item()
-        t1 = time.perf_counter()
-        loss.backward()
-        sync()
-        t2 = time.perf_counter()
-        self.opt.step()
-        self.opt.zero_grad(set_to_none=True)
-        sync()
-        c3, t3 = time.process_time(), time.perf_counter()
-        return {"step_ms": (t3 - t0) * 1e3, "forward_ms": (t1 - t0) * 1e3, "backward_ms": (t2 - t1) * 1e3,
-                "optimizer_ms": (t3 - t2) * 1e3, "cpu_ms": (c3 - c0) * 1e3, "loss": value}
+        return timed_step(lambda: log_l1(self.net(self.image, self.ct), self.distance, self.valid), self.opt)
 
     def grid_sample(self):
         """F.grid_sample forward + backward; the grid requires grad (as view synthesis's does,
@@ -508,20 +514,7 @@ class SelfSupervised:
         return photometric + 1e-3 * smoothness(distance, target)
 
     def step(self):
-        sync()
-        c0, t0 = time.process_time(), time.perf_counter()
-        loss = self.loss()
-        value = loss.item()
-        t1 = time.perf_counter()
-        loss.backward()
-        sync()
-        t2 = time.perf_counter()
-        self.opt.step()
-        self.opt.zero_grad(set_to_none=True)
-        sync()
-        c3, t3 = time.process_time(), time.perf_counter()
-        return {"step_ms": (t3 - t0) * 1e3, "forward_ms": (t1 - t0) * 1e3, "backward_ms": (t2 - t1) * 1e3,
-                "optimizer_ms": (t3 - t2) * 1e3, "cpu_ms": (c3 - c0) * 1e3, "loss": value}
+        return timed_step(self.loss, self.opt)
 
 
 def parser():

@@ -62,42 +62,19 @@ fn oracle(case: &Case, x: &[f32], g: &[f32], [oh, ow]: [usize; 2]) -> Vec<f64> {
 fn convolution_weight_gradients_match_the_oracle() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let device = Device::flex().autodiff();
+    let case = |x, weight, stride, padding, dilation| Case {
+        x,
+        weight,
+        stride,
+        padding,
+        dilation,
+    };
     let cases = [
-        Case {
-            x: [3, 5, 11, 13],
-            weight: [4, 5, 3, 3],
-            stride: [1, 1],
-            padding: [1, 1],
-            dilation: [1, 1],
-        },
-        Case {
-            x: [2, 4, 12, 10],
-            weight: [6, 4, 3, 3],
-            stride: [2, 2],
-            padding: [1, 1],
-            dilation: [1, 1],
-        },
-        Case {
-            x: [2, 3, 9, 9],
-            weight: [5, 3, 1, 1],
-            stride: [2, 2],
-            padding: [0, 0],
-            dilation: [1, 1],
-        },
-        Case {
-            x: [1, 2, 10, 12],
-            weight: [3, 2, 2, 3],
-            stride: [1, 2],
-            padding: [0, 2],
-            dilation: [2, 1],
-        },
-        Case {
-            x: [4, 1, 6, 7],
-            weight: [1, 1, 3, 3],
-            stride: [1, 1],
-            padding: [1, 1],
-            dilation: [1, 1],
-        },
+        case([3, 5, 11, 13], [4, 5, 3, 3], [1, 1], [1, 1], [1, 1]),
+        case([2, 4, 12, 10], [6, 4, 3, 3], [2, 2], [1, 1], [1, 1]),
+        case([2, 3, 9, 9], [5, 3, 1, 1], [2, 2], [0, 0], [1, 1]),
+        case([1, 2, 10, 12], [3, 2, 2, 3], [1, 2], [0, 2], [2, 1]),
+        case([4, 1, 6, 7], [1, 1, 3, 3], [1, 1], [1, 1], [1, 1]),
     ];
     for case in &cases {
         let x = uniform(&mut rng, case.x.iter().product());

@@ -275,9 +275,7 @@ fn fifty_self_supervised_steps_keep_the_losses_of_the_decomposition() {
             step + 1
         );
     }
-    // The curve is not flat: a comparison of constants would prove nothing.
-    assert!(
-        REFERENCE_LOSSES[49] < 0.99 * REFERENCE_LOSSES[0],
-        "{REFERENCE_LOSSES:?}"
-    );
+    // The run learns (the curve falls by 1.7 %, 400 times the tolerance): equal losses are not
+    // those of a network that never moved.
+    assert!(losses[49] < 0.99 * losses[0], "{losses:?}");
 }

@@ -104,6 +104,39 @@ fn cpu_ms() -> f64 {
     (ticks(14) + ticks(15)) * 10.0
 }
 
+/// One timed training step of `module`: forward (`loss`, read back as the training loop does),
+/// backward (`loss.backward()` and `GradientsParams::from_grads`), the Adam step.
+fn timed_step<M: burn::module::Module>(
+    device: &Device,
+    optimizer: &mut ModuleOptimizer,
+    module: M,
+    loss: impl FnOnce(&M) -> Result<Tensor<1>>,
+) -> Result<(M, Step)> {
+    sync(device)?;
+    let (c0, t0) = (cpu_ms(), Instant::now());
+    let loss = loss(&module)?;
+    let value = scalar(loss.clone())?;
+    let t1 = Instant::now();
+    let grads = GradientsParams::from_grads(loss.backward(), &module);
+    sync(device)?;
+    let t2 = Instant::now();
+    let module = optimizer.step(4e-4, module, grads);
+    sync(device)?;
+    let (c3, t3) = (cpu_ms(), Instant::now());
+    if !value.is_finite() {
+        bail!("the loss became {value}");
+    }
+    let step = Step {
+        forward: ms(t1 - t0),
+        backward: ms(t2 - t1),
+        optimizer: ms(t3 - t2),
+        total: ms(t3 - t0),
+        cpu: c3 - c0,
+        loss: value,
+    };
+    Ok((module, step))
+}
+
 /// One training step's times, ms.
 struct Step {
     forward: f64,
@@ -196,7 +229,7 @@ impl SelfSupervised {
                 ct: ct.clone(),
                 distance: vec![0.0; size.0 * size.1],
                 valid: vec![false; size.0 * size.1],
-                lens: lens.clone(),
+                lens,
                 semantics: None,
                 ego_mask: None,
                 previous: Some(Source {
@@ -231,34 +264,17 @@ impl SelfSupervised {
         let refs: Vec<&Item> = self.items.iter().collect();
         let stacked = batch(&refs, device);
         self.step += 1;
-        sync(device)?;
-        let (c0, t0) = (cpu_ms(), Instant::now());
         let cx = StepContext {
             mode: Mode::SelfSupervised,
             ss: &self.config,
             seed: 0,
             step: self.step,
         };
-        let loss = step_loss(&trainable, &refs, stacked, &cx, device)?.total;
-        let value = scalar(loss.clone())?;
-        let t1 = Instant::now();
-        let grads = GradientsParams::from_grads(loss.backward(), &trainable);
-        sync(device)?;
-        let t2 = Instant::now();
-        self.trainable = Some(self.optimizer.step(4e-4, trainable, grads));
-        sync(device)?;
-        let (c3, t3) = (cpu_ms(), Instant::now());
-        if !value.is_finite() {
-            bail!("the self-supervised loss became {value}");
-        }
-        Ok(Step {
-            forward: ms(t1 - t0),
-            backward: ms(t2 - t1),
-            optimizer: ms(t3 - t2),
-            total: ms(t3 - t0),
-            cpu: c3 - c0,
-            loss: value,
-        })
+        let (trainable, step) = timed_step(device, &mut self.optimizer, trainable, |t| {
+            Ok(step_loss(t, &refs, stacked, &cx, device)?.total)
+        })?;
+        self.trainable = Some(trainable);
+        Ok(step)
     }
 }
 
@@ -299,29 +315,12 @@ impl Bench {
     /// (`loss.backward()` and `GradientsParams::from_grads`), Adam step.
     fn step(&mut self) -> Result<Step> {
         let model = self.model.take().context("no model")?;
-        sync(&self.device)?;
-        let (c0, t0) = (cpu_ms(), Instant::now());
-        let pred = model.forward(self.image.clone(), self.ct.clone());
-        let loss = log_l1(pred, self.distance.clone(), self.valid.clone());
-        let value = scalar(loss.clone())?;
-        let t1 = Instant::now();
-        let grads = GradientsParams::from_grads(loss.backward(), &model);
-        sync(&self.device)?;
-        let t2 = Instant::now();
-        self.model = Some(self.optimizer.step(4e-4, model, grads));
-        sync(&self.device)?;
-        let (c3, t3) = (cpu_ms(), Instant::now());
-        if !value.is_finite() {
-            bail!("the loss became {value}");
-        }
-        Ok(Step {
-            forward: ms(t1 - t0),
-            backward: ms(t2 - t1),
-            optimizer: ms(t3 - t2),
-            total: ms(t3 - t0),
-            cpu: c3 - c0,
-            loss: value,
-        })
+        let (model, step) = timed_step(&self.device, &mut self.optimizer, model, |m| {
+            let pred = m.forward(self.image.clone(), self.ct.clone());
+            Ok(log_l1(pred, self.distance.clone(), self.valid.clone()))
+        })?;
+        self.model = Some(model);
+        Ok(step)
     }
 
     /// `grid_sample_2d` forward + backward on `[b, 3, h, w]` sampled at a `[b, h, w, 2]` grid that
