@@ -194,8 +194,8 @@ pub fn rays(camera: &Camera, device: &Device) -> (Tensor<4>, Tensor<4>) {
     let (w, h) = camera.size();
     let (w, h) = (w as usize, h as usize);
     (
-        Tensor::from_data(TensorData::new(xyz.to_vec(), [1, 3, h, w]), device),
-        Tensor::from_data(TensorData::new(valid.to_vec(), [1, 1, h, w]), device),
+        Tensor::from_data(TensorData::new(xyz, [1, 3, h, w]), device),
+        Tensor::from_data(TensorData::new(valid, [1, 1, h, w]), device),
     )
 }
 
@@ -204,9 +204,10 @@ pub fn rays(camera: &Camera, device: &Device) -> (Tensor<4>, Tensor<4>) {
 /// training run meets a few lenses, again and again).
 const RAY_CACHE: usize = 16;
 
-type RayChannels = (std::sync::Arc<[f32]>, std::sync::Arc<[f32]>);
+type RayChannels = (Vec<f32>, Vec<f32>);
 
-/// x, y, z channel-major and the validity of every pixel's ray, from a small per-thread cache.
+/// x, y, z channel-major and the validity of every pixel's ray (copies), from a small per-thread
+/// cache.
 fn ray_channels(camera: &Camera) -> RayChannels {
     thread_local! {
         static CACHE: std::cell::RefCell<Vec<(Camera, RayChannels)>> = const { std::cell::RefCell::new(Vec::new()) };
@@ -231,9 +232,8 @@ fn ray_channels(camera: &Camera) -> RayChannels {
         if cache.len() == RAY_CACHE {
             cache.remove(0);
         }
-        let rays: RayChannels = (xyz.into(), valid.into());
-        cache.push((*camera, rays.clone()));
-        rays
+        cache.push((*camera, (xyz.clone(), valid.clone())));
+        (xyz, valid)
     })
 }
 

@@ -160,7 +160,8 @@ struct Bench {
     valid: Tensor<4>,
     grid_image: Tensor<4>,
     grid: Tensor<4>,
-    ssl: SelfSupervised,
+    /// Built when `--serve` or `--ssl-steps` asks for it.
+    ssl: Option<SelfSupervised>,
 }
 
 /// The self-supervised step of `svdist_trainer::training::train` (`--mode self-supervised
@@ -171,6 +172,7 @@ struct SelfSupervised {
     trainable: Option<Trainable>,
     optimizer: ModuleOptimizer,
     items: Vec<Item>,
+    lens: svdist_camera::Camera,
     config: SelfSupervisedConfig,
     step: usize,
 }
@@ -201,18 +203,12 @@ impl SelfSupervised {
     fn new(model: &ModelConfig, b: usize, size: (usize, usize), device: &Device) -> Result<SelfSupervised> {
         let lens = front_lens(size)?;
         let ct = camera_channels(&lens, model.input())?;
-        let n = 3 * size.0 * size.1;
-        let random = |seed: u64| -> Vec<f32> {
-            // A fixed pseudo-random image, normalised like the data (mean 0, spread about 1).
-            let mut x = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
-            (0..n)
-                .map(|_| {
-                    x ^= x << 13;
-                    x ^= x >> 7;
-                    x ^= x << 17;
-                    ((x >> 40) as f32 / (1u64 << 24) as f32) * 3.4 - 1.7
-                })
-                .collect()
+        // Fixed random images, normalised like the data (mean 0, spread 1).
+        let random = || -> Result<Vec<f32>> {
+            Tensor::<4>::random([1, 3, size.1, size.0], Distribution::Normal(0.0, 1.0), device)
+                .into_data()
+                .try_to_vec::<f32>()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))
         };
         let motion = |sign: f64| {
             Pose::new(
@@ -220,30 +216,32 @@ impl SelfSupervised {
                 glam::DVec3::new(0.0, 0.0, -sign * 0.5),
             )
         };
-        let items = (0..b as u64)
-            .map(|i| Item {
-                name: format!("bench_{i}"),
-                camera: svdist_camera::CameraName::FV,
-                lens_set: None,
-                image: random(3 * i),
-                ct: ct.clone(),
-                distance: vec![0.0; size.0 * size.1],
-                valid: vec![false; size.0 * size.1],
-                lens,
-                semantics: None,
-                ego_mask: None,
-                previous: Some(Source {
-                    image: random(3 * i + 1),
-                    camera_to_source: Some(motion(-1.0)),
-                    travelled: 0.5,
-                }),
-                next: Some(Source {
-                    image: random(3 * i + 2),
-                    camera_to_source: Some(motion(1.0)),
-                    travelled: 0.5,
-                }),
+        let items = (0..b)
+            .map(|i| {
+                Ok(Item {
+                    name: format!("bench_{i}"),
+                    camera: svdist_camera::CameraName::FV,
+                    lens_set: None,
+                    image: random()?,
+                    ct: ct.clone(),
+                    distance: vec![0.0; size.0 * size.1],
+                    valid: vec![false; size.0 * size.1],
+                    lens,
+                    semantics: None,
+                    ego_mask: None,
+                    previous: Some(Source {
+                        image: random()?,
+                        camera_to_source: Some(motion(-1.0)),
+                        travelled: 0.5,
+                    }),
+                    next: Some(Source {
+                        image: random()?,
+                        camera_to_source: Some(motion(1.0)),
+                        travelled: 0.5,
+                    }),
+                })
             })
-            .collect();
+            .collect::<Result<Vec<_>>>()?;
         let config = SelfSupervisedConfig {
             pose: PoseSource::Gt,
             ..Default::default()
@@ -252,6 +250,7 @@ impl SelfSupervised {
             trainable: Some(Trainable::new(model, Mode::SelfSupervised, &config, device)),
             optimizer: AdamConfig::new().init(),
             items,
+            lens,
             config,
             step: 0,
         })
@@ -292,7 +291,6 @@ impl Bench {
         device.seed(args.seed);
         let model = config.init(device);
         let b = args.batch;
-        let ssl = SelfSupervised::new(&config, b, (w, h), device)?;
         let uniform =
             |shape: [usize; 4], lo: f64, hi: f64| Tensor::<4>::random(shape, Distribution::Uniform(lo, hi), device);
         Ok(Bench {
@@ -307,7 +305,10 @@ impl Bench {
             grid_image: uniform([b, 3, h, w], 0.0, 1.0),
             // Some samples land outside [-1, 1], where zeros padding applies.
             grid: uniform([b, h, w, 2], -1.1, 1.1),
-            ssl,
+            // Last: its images must not shift the random draws of the supervised batch above.
+            ssl: (args.serve || args.ssl_steps > 0)
+                .then(|| SelfSupervised::new(&config, b, (w, h), device))
+                .transpose()?,
         })
     }
 
@@ -357,7 +358,10 @@ fn serve(bench: &mut Bench, header: serde_json::Value) -> Result<()> {
     for line in std::io::stdin().lock().lines() {
         let reply = match line?.trim() {
             "step" => step_json(&bench.step()?),
-            "ssl" => step_json(&bench.ssl.step(&bench.device)?),
+            "ssl" => match bench.ssl.as_mut() {
+                Some(ssl) => step_json(&ssl.step(&bench.device)?),
+                None => json!({"error": "no self-supervised step was set up"}),
+            },
             "grid" => {
                 let (wall, cpu) = bench.grid_sample()?;
                 json!({"grid_sample_ms": wall, "cpu_ms": cpu})
@@ -391,7 +395,9 @@ fn main() -> Result<()> {
     });
     let mut bench = Bench::new(&args, size, &device)?;
     report["params"] = json!(bench.params);
-    report["lens"] = lens_json(&front_lens(size)?)?;
+    if let Some(ssl) = &bench.ssl {
+        report["lens"] = lens_json(&ssl.lens)?;
+    }
     report["warmup"] = json!(args.warmup);
     let steps = if args.no_step { 0 } else { args.warmup };
     for _ in 0..steps {
@@ -400,9 +406,9 @@ fn main() -> Result<()> {
     for _ in 0..2.min(args.grid_iters) {
         bench.grid_sample()?;
     }
-    if args.serve || args.ssl_steps > 0 {
+    if let Some(ssl) = bench.ssl.as_mut() {
         for _ in 0..args.warmup {
-            bench.ssl.step(&device)?;
+            ssl.step(&device)?;
         }
     }
     if args.serve {
@@ -420,10 +426,8 @@ fn main() -> Result<()> {
         report["step_ms_all"] = json!(col(|s| s.total));
         report["loss_first_last"] = json!([t.first().map(|s| s.loss), t.last().map(|s| s.loss)]);
     }
-    if args.ssl_steps > 0 {
-        let t: Vec<Step> = (0..args.ssl_steps)
-            .map(|_| bench.ssl.step(&device))
-            .collect::<Result<_>>()?;
+    if let Some(ssl) = bench.ssl.as_mut().filter(|_| args.ssl_steps > 0) {
+        let t: Vec<Step> = (0..args.ssl_steps).map(|_| ssl.step(&device)).collect::<Result<_>>()?;
         let col = |f: fn(&Step) -> f64| t.iter().map(f).collect::<Vec<f64>>();
         report["ssl_steps"] = json!(args.ssl_steps);
         report["ssl_step_ms"] = json!(median(&col(|s| s.total)));
