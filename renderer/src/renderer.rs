@@ -78,16 +78,26 @@ struct CubeTargets {
     depth_view: wgpu::TextureView,
 }
 
-/// The packed per-pixel output, its staging copy and the further search's pixel list, sized for
-/// a pixel count.
+/// The packed per-pixel output, its staging copy and the resolve's pixel lists, sized for a
+/// pixel count.
 struct Outputs {
     pixels: u64,
     buffer: wgpu::Buffer,
     staging: wgpu::Buffer,
-    /// A count, then the pixels the resolve's further search takes (resolve.wgsl).
-    further: wgpu::Buffer,
-    /// That search's indirect dispatch arguments, counted up by the main pass.
-    further_dispatch: wgpu::Buffer,
+    /// Three counts and a pad, then the pixels of each later pass in turn (resolve.wgsl).
+    lists: wgpu::Buffer,
+    /// The further search's and the colour pass's indirect dispatch arguments.
+    later_dispatch: wgpu::Buffer,
+    /// The slow pass's, counted by the main pass alone.
+    slow_dispatch: wgpu::Buffer,
+}
+
+/// The resolve's pixel lists (resolve.wgsl): the further search, the slow pass, jittered colour.
+const LISTS: u64 = 3;
+
+/// Bytes of the pixel lists for a pixel count: four words of counts, then each list.
+fn list_bytes(pixels: u64) -> u64 {
+    4 * (4 + LISTS * pixels)
 }
 
 /// The layouts, pipelines and fixed resources of one device, made once.
@@ -99,7 +109,8 @@ struct Pipelines {
     transform_pipeline: wgpu::ComputePipeline,
     /// Triangles, their edges and their corners, each with its vertices per triangle.
     visibility_pipelines: [wgpu::RenderPipeline; 3],
-    resolve_pipelines: [wgpu::ComputePipeline; 2],
+    /// `cs_main`, `cs_slow`, `cs_further`, `cs_color`, in the order they run.
+    resolve_pipelines: [wgpu::ComputePipeline; 4],
     face_bind_group: wgpu::BindGroup,
     params: wgpu::Buffer,
 }
@@ -297,7 +308,7 @@ impl Renderer {
             ],
         });
         let dispatch_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("further dispatch"),
+            label: Some("resolve dispatch"),
             entries: &[storage_entry(0, compute, false)],
         });
         let module = |label: &str, source: &str| {
@@ -393,13 +404,13 @@ impl Renderer {
                 cache: None,
             })
         };
-        // The main pass, then the further search for the few pixels it lists (resolve.wgsl).
+        // The main pass, then the passes over the pixels it lists (resolve.wgsl).
+        let (scene, resolve, dispatch) = (Some(&scene_layout), Some(&resolve_layout), Some(&dispatch_layout));
         let resolve_pipelines = [
-            resolve_pipeline(
-                "cs_main",
-                &[Some(&scene_layout), Some(&resolve_layout), Some(&dispatch_layout)],
-            ),
-            resolve_pipeline("cs_further", &[Some(&scene_layout), Some(&resolve_layout)]),
+            resolve_pipeline("cs_main", &[scene, resolve, dispatch, dispatch]),
+            resolve_pipeline("cs_slow", &[scene, resolve, dispatch]),
+            resolve_pipeline("cs_further", &[scene, resolve]),
+            resolve_pipeline("cs_color", &[scene, resolve]),
         ];
         let mut faces = vec![0u8; 6 * FACE_UNIFORM_STRIDE as usize];
         for f in 0..6 {
@@ -456,7 +467,7 @@ impl Renderer {
             pixels * size_of::<[f32; 4]>() as u64,
         )?;
         self.gpu
-            .fits(&format!("the further-search list of {size}"), 4 * (pixels + 1))
+            .fits(&format!("the resolve's pixel lists for {size}"), list_bytes(pixels))
     }
 
     /// The adapter in use, for logs and benchmark reports.
@@ -659,36 +670,50 @@ impl Renderer {
                 self.rays[ray_index].1.as_entire_binding(),
                 wgpu::BindingResource::TextureView(&targets.array_view),
                 outputs.buffer.as_entire_binding(),
-                outputs.further.as_entire_binding(),
+                outputs.lists.as_entire_binding(),
             ]),
         });
-        let dispatch_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("further dispatch"),
-            layout: &self.pipelines.dispatch_layout,
-            entries: &bindings([outputs.further_dispatch.as_entire_binding()]),
-        });
+        let dispatch_group = |label: &str, buffer: &wgpu::Buffer| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(label),
+                layout: &self.pipelines.dispatch_layout,
+                entries: &bindings([buffer.as_entire_binding()]),
+            })
+        };
+        let later_group = dispatch_group("later dispatch", &outputs.later_dispatch);
+        let slow_group = dispatch_group("slow dispatch", &outputs.slow_dispatch);
         let mut encoder = device.create_command_encoder(&Default::default());
-        encoder.clear_buffer(&outputs.further, 0, Some(4));
-        self.gpu
-            .queue
-            .write_buffer(&outputs.further_dispatch, 0, bytemuck::cast_slice(&[0u32, 1, 1]));
+        encoder.clear_buffer(&outputs.lists, 0, Some(16));
+        let queue = &self.gpu.queue;
+        queue.write_buffer(&outputs.later_dispatch, 0, bytemuck::cast_slice(&[0u32, 1, 1, 0, 1, 1]));
+        queue.write_buffer(&outputs.slow_dispatch, 0, bytemuck::cast_slice(&[0u32, 1, 1]));
+        let [main, slow, further, color] = &self.pipelines.resolve_pipelines;
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.pipelines.resolve_pipelines[0]);
+            pass.set_pipeline(main);
             pass.set_bind_group(0, &scene_group, &[]);
             pass.set_bind_group(1, &resolve_group, &[]);
-            pass.set_bind_group(2, &dispatch_group, &[]);
+            pass.set_bind_group(2, &later_group, &[]);
+            pass.set_bind_group(3, &slow_group, &[]);
             pass.dispatch_workgroups(width.div_ceil(WORKGROUP), height.div_ceil(WORKGROUP), 1);
         }
+        // Each later pass runs as many workgroups as the passes before it counted (a direct
+        // dispatch over every pixel cost lavapipe more than all the added work), in a pass of
+        // its own: a dispatch's arguments cannot be bound for writing in the same dispatch.
         {
-            // As many workgroups as the main pass counted (a direct dispatch over every pixel
-            // cost lavapipe more than all the added work), in a pass of its own: a dispatch's
-            // arguments cannot be bound for writing in the same dispatch.
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.pipelines.resolve_pipelines[1]);
+            pass.set_pipeline(slow);
             pass.set_bind_group(0, &scene_group, &[]);
             pass.set_bind_group(1, &resolve_group, &[]);
-            pass.dispatch_workgroups_indirect(&outputs.further_dispatch, 0);
+            pass.set_bind_group(2, &later_group, &[]);
+            pass.dispatch_workgroups_indirect(&outputs.slow_dispatch, 0);
+        }
+        for (pipeline, offset) in [(further, 0), (color, 12)] {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &scene_group, &[]);
+            pass.set_bind_group(1, &resolve_group, &[]);
+            pass.dispatch_workgroups_indirect(&outputs.later_dispatch, offset);
         }
         self.gpu.queue.submit([encoder.finish()]);
         self.gpu.wait()?;
@@ -802,24 +827,29 @@ impl Renderer {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let further = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("further"),
-            size: 4 * (pixels + 1),
+        let lists = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("pixel lists"),
+            size: list_bytes(pixels),
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let further_dispatch = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("further dispatch"),
-            size: 12,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let dispatch = |label: &str, size: u64| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let later_dispatch = dispatch("later dispatch", 24);
+        let slow_dispatch = dispatch("slow dispatch", 12);
         self.outputs = Some(Outputs {
             pixels,
             buffer,
             staging,
-            further,
-            further_dispatch,
+            lists,
+            later_dispatch,
+            slow_dispatch,
         });
     }
 

@@ -51,12 +51,20 @@ struct Params {
 @group(1) @binding(2) var visibility: texture_2d_array<u32>;
 // Per pixel: distance (f32 bits), label (class | instance << 8 | valid << 24), colour (RGBA8).
 @group(1) @binding(3) var<storage, read_write> output: array<u32>;
-// [0]: how many pixels the main pass left to `cs_further`; [1..]: those pixels.
-@group(1) @binding(4) var<storage, read_write> further: array<atomic<u32>>;
-// `cs_further`'s indirect dispatch (x, 1, 1): one workgroup per FURTHER_GROUP listed pixels.
-// A group of its own: the second pass reads these as its dispatch, so must not bind them.
-@group(2) @binding(0) var<storage, read_write> further_dispatch: array<atomic<u32>, 3>;
-const FURTHER_GROUP: u32 = 256u;
+// The pixels each later pass takes: [k] counts list k's pixels, which follow from
+// 4 + k · width · height.
+@group(1) @binding(4) var<storage, read_write> lists: array<atomic<u32>>;
+// The indirect dispatches (x, 1, 1) of `cs_further` and of `cs_color`, one workgroup per
+// LIST_GROUP listed pixels. Groups of their own: a pass that takes its dispatch from a buffer
+// must not bind it.
+@group(2) @binding(0) var<storage, read_write> later_dispatch: array<atomic<u32>, 6>;
+// `cs_slow`'s indirect dispatch, counted by `cs_main` alone.
+@group(3) @binding(0) var<storage, read_write> slow_dispatch: array<atomic<u32>, 3>;
+const LIST_GROUP: u32 = 64u;
+// The lists: pixels for the further search, for the walk, and for jittered colour.
+const FURTHER: u32 = 0u;
+const SLOW: u32 = 1u;
+const COLOR: u32 = 2u;
 
 struct Hit {
     t: f32,
@@ -213,12 +221,13 @@ fn small(instance: u32) -> bool {
     return instances[instance - 1u].triangle_count <= WHOLE_TEST_TRIANGLES;
 }
 
-// Whether `nearest(c, d, true)` could find more than `hit`: a candidate it would search further.
-// True for about 2 % of the pixels of the default parking lot, which the main pass lists for
-// `cs_further`, so that its own code stays the lean search.
-fn needs_further(c: Candidates, d: vec3<f32>, hit: Hit) -> bool {
+// Whether `nearest(c, d, true)` could find more than `hit`: a candidate it would search further
+// (`missed`: the candidates the ray misses, from `intersections`). True for about 2 % of the
+// pixels of the default parking lot, which are listed for `cs_further`, so that the main pass's
+// own code stays the lean search.
+fn needs_further(c: Candidates, missed: u32, hit: Hit) -> bool {
     for (var k = 0u; k < c.count; k++) {
-        if (searched_further(c, k, hit.instance) && intersect(c.ids[k], d).instance == 0u) {
+        if (searched_further(c, k, hit.instance) && (missed & (1u << k)) != 0u) {
             return true;
         }
     }
@@ -232,16 +241,13 @@ fn searched_further(c: Candidates, k: u32, hit_instance: u32) -> bool {
     return k >= c.fill || (id.x != hit_instance && small(id.x));
 }
 
-// The nearest exact hit among the candidates; where the ray falls between the fill's
-// candidates, the nearest surface a mesh walk from each reaches.
-//
-// `thorough` (the pixel-centre ray of a pixel that `needs_further` picks, in `cs_further`) goes
-// further for the candidates that the ray misses, where they come from the edge layer, or from a
-// small instance other than the hit (a pole's outline): a thin object's texels show whichever of
-// its triangles owns its nearest edge, often a side seen edge-on, where a walk in that plane
-// wanders off. So small instances (a pole, a sign) are intersected whole, and larger ones walked
-// from that triangle's three neighbours, where the face the ray meets usually is one step away.
-fn nearest(c: Candidates, d: vec3<f32>, thorough: bool) -> Hit {
+// The nearest of the candidates the ray hits, and which it misses (bit k: candidate k).
+struct Intersections {
+    hit: Hit,
+    missed: u32,
+}
+
+fn intersections(c: Candidates, d: vec3<f32>) -> Intersections {
     var best = no_hit();
     var missed = 0u;
     for (var k = 0u; k < c.count; k++) {
@@ -253,10 +259,30 @@ fn nearest(c: Candidates, d: vec3<f32>, thorough: bool) -> Hit {
             missed |= 1u << k;
         }
     }
-    // Walk where no fill candidate is hit, even if an edge candidate is: that one may be a
-    // farther surface of the same object.
+    return Intersections(best, missed);
+}
+
+// Whether the ray misses every fill candidate, so that `nearest` walks the mesh from them, even
+// if an edge candidate is hit: that one may be a farther surface of the same object.
+fn needs_walk(c: Candidates, missed: u32) -> bool {
     let fill_missed = (1u << c.fill) - 1u;
-    if ((missed & fill_missed) == fill_missed) {
+    return c.fill > 0u && (missed & fill_missed) == fill_missed;
+}
+
+// The nearest exact hit among the candidates; where the ray falls between the fill's
+// candidates, the nearest surface a mesh walk from each reaches.
+//
+// `thorough` (the pixel-centre ray of a pixel that `needs_further` picks, in `cs_further`) goes
+// further for the candidates that the ray misses, where they come from the edge layer, or from a
+// small instance other than the hit (a pole's outline): a thin object's texels show whichever of
+// its triangles owns its nearest edge, often a side seen edge-on, where a walk in that plane
+// wanders off. So small instances (a pole, a sign) are intersected whole, and larger ones walked
+// from that triangle's three neighbours, where the face the ray meets usually is one step away.
+fn nearest(c: Candidates, d: vec3<f32>, thorough: bool) -> Hit {
+    let first = intersections(c, d);
+    var best = first.hit;
+    let missed = first.missed;
+    if (needs_walk(c, missed)) {
         for (var k = 0u; k < c.fill; k++) {
             let h = walk(c.ids[k], d);
             if (h.t < best.t) {
@@ -539,6 +565,74 @@ fn one_surface(c: Candidates, hit: Hit) -> bool {
     return true;
 }
 
+fn write_pixel(pixel: u32, hit: Hit) {
+    var distance = 0.0;
+    var label = 0u;
+    if (hit.instance != 0u) {
+        distance = hit.t;
+        label = instances[hit.instance - 1u].label | (1u << 24u);
+    }
+    output[3u * pixel] = bitcast<u32>(distance);
+    output[3u * pixel + 1u] = label;
+}
+
+fn write_color(pixel: u32, color: vec3<f32>) {
+    let srgb = vec4(linear_to_srgb(color.x), linear_to_srgb(color.y), linear_to_srgb(color.z), 1.0);
+    output[3u * pixel + 2u] = pack4x8unorm(srgb);
+}
+
+fn list_length(k: u32) -> u32 {
+    return atomicLoad(&lists[k]);
+}
+
+fn listed(k: u32, i: u32) -> u32 {
+    return atomicLoad(&lists[4u + k * params.width * params.height + i]);
+}
+
+// Appends a pixel to list k, which is FURTHER or COLOR, and counts that list's dispatch up.
+fn list_later(k: u32, pixel: u32) {
+    let slot = atomicAdd(&lists[k], 1u);
+    atomicStore(&lists[4u + k * params.width * params.height + slot], pixel);
+    if (slot % LIST_GROUP == 0u) {
+        atomicAdd(&later_dispatch[select(0u, 3u, k == COLOR)], 1u);
+    }
+}
+
+fn list_slow(pixel: u32) {
+    let slot = atomicAdd(&lists[SLOW], 1u);
+    atomicStore(&lists[4u + SLOW * params.width * params.height + slot], pixel);
+    if (slot % LIST_GROUP == 0u) {
+        atomicAdd(&slow_dispatch[0], 1u);
+    }
+}
+
+// A pixel whose centre hit is known: its distance and label, the further search if it needs one,
+// and its colour where one filtered sample gives it, else a place on the colour list.
+fn finish(gid: vec2<u32>, c: Candidates, d: vec3<f32>, first: Intersections, hit: Hit) {
+    let pixel = gid.y * params.width + gid.x;
+    write_pixel(pixel, hit);
+    if (needs_further(c, first.missed, hit)) {
+        list_later(FURTHER, pixel);
+    }
+    if (params.samples <= 1u || one_surface(c, hit)) {
+        // The texture filtered over the footprint is the pixel's colour: the jittered rays
+        // would all meet the same surface.
+        let ddx = pixel_step(gid.x, gid.y, 1u, 0u, d);
+        let ddy = pixel_step(gid.x, gid.y, 0u, 1u, d);
+        write_color(pixel, shade(d, hit, ddx, ddy, 1.0));
+    } else {
+        list_later(COLOR, pixel);
+    }
+}
+
+// The resolve runs as passes over lists of pixels, each with as little code as it can: lavapipe
+// (Mesa 22) runs both sides of every branch for all lanes, merely masked, so code that few pixels
+// need costs every pixel unless it lives in a pass of its own (measured with `bench --bin
+// render`: the whole shader with every lane masked off took 45 % of its full time).
+//
+// The main pass: the exact hit among the candidates for the pixel-centre ray, and one filtered
+// colour sample where the pixel shows one surface. A pixel whose ray misses every fill candidate
+// goes to `cs_slow`, which walks the mesh.
 @compute @workgroup_size(8, 8)
 fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= params.width || gid.y >= params.height) {
@@ -546,63 +640,75 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let pixel = gid.y * params.width + gid.x;
     let ray = rays[pixel];
-    var distance = 0.0;
-    var label = 0u;
-    var color = vec3(0.0);
-    if (ray.w > 0.0) {
-        let d = ray.xyz;
-        // The jittered colour rays stay within the pixel, so they share the centre's candidates.
-        let candidates = gather(d);
-        let hit = nearest(candidates, d, false);
-        if (hit.instance != 0u) {
-            distance = hit.t;
-            label = instances[hit.instance - 1u].label | (1u << 24u);
-        }
-        if (needs_further(candidates, d, hit)) {
-            let slot = atomicAdd(&further[0], 1u);
-            atomicStore(&further[slot + 1u], pixel);
-            if (slot % FURTHER_GROUP == 0u) {
-                atomicAdd(&further_dispatch[0], 1u);
-            }
-        }
-        let ddx = pixel_step(gid.x, gid.y, 1u, 0u, d);
-        let ddy = pixel_step(gid.x, gid.y, 0u, 1u, d);
-        if (params.samples <= 1u || one_surface(candidates, hit)) {
-            // The texture filtered over the footprint is the pixel's colour: the jittered rays
-            // would all meet the same surface.
-            color = shade(d, hit, ddx, ddy, 1.0);
-        } else {
-            let scale = inverseSqrt(f32(params.samples));
-            for (var k = 0u; k < params.samples; k++) {
-                let dj = jittered_ray(gid.x, gid.y, params.jitter[k].xy, d);
-                var hj = nearest(candidates, dj, false);
-                if (hj.instance == 0u && candidates.count > 0u) {
-                    hj = nearest(gather(dj), dj, false);
-                }
-                color += shade(dj, hj, ddx, ddy, scale);
-            }
-            color /= f32(params.samples);
-        }
-    }
-    let srgb = vec4(linear_to_srgb(color.x), linear_to_srgb(color.y), linear_to_srgb(color.z), 1.0);
-    output[3u * pixel] = bitcast<u32>(distance);
-    output[3u * pixel + 1u] = label;
-    output[3u * pixel + 2u] = pack4x8unorm(srgb);
-}
-
-// The second pass: the further search (`nearest`) for the pixels the main pass listed. It
-// replaces their distance and label; their colour stays the main pass's.
-@compute @workgroup_size(256)
-fn cs_further(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if (i >= atomicLoad(&further[0])) {
+    if (ray.w <= 0.0) {
+        write_pixel(pixel, no_hit());
+        write_color(pixel, vec3(0.0));
         return;
     }
-    let pixel = atomicLoad(&further[i + 1u]);
+    let d = ray.xyz;
+    let c = gather(d);
+    let first = intersections(c, d);
+    if (needs_walk(c, first.missed)) {
+        list_slow(pixel);
+        return;
+    }
+    finish(gid.xy, c, d, first, first.hit);
+}
+
+fn pixel_xy(pixel: u32) -> vec2<u32> {
+    return vec2(pixel % params.width, pixel / params.width);
+}
+
+// The main pass's pixels that need the mesh walk (rays between the fill's triangles).
+@compute @workgroup_size(64)
+fn cs_slow(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= list_length(SLOW)) {
+        return;
+    }
+    let pixel = listed(SLOW, gid.x);
+    let d = rays[pixel].xyz;
+    let c = gather(d);
+    let first = intersections(c, d);
+    finish(pixel_xy(pixel), c, d, first, nearest(c, d, false));
+}
+
+// The further search (`nearest`) for the listed pixels. It replaces their distance and label;
+// their colour is the other passes'.
+@compute @workgroup_size(64)
+fn cs_further(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= list_length(FURTHER)) {
+        return;
+    }
+    let pixel = listed(FURTHER, gid.x);
     let d = rays[pixel].xyz;
     let hit = nearest(gather(d), d, true);
     if (hit.instance != 0u) {
-        output[3u * pixel] = bitcast<u32>(hit.t);
-        output[3u * pixel + 1u] = instances[hit.instance - 1u].label | (1u << 24u);
+        write_pixel(pixel, hit);
     }
+}
+
+// Jittered colour rays for the listed pixels, which show more than one surface. The rays stay
+// within the pixel, so they share the centre's candidates.
+@compute @workgroup_size(64)
+fn cs_color(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= list_length(COLOR)) {
+        return;
+    }
+    let pixel = listed(COLOR, gid.x);
+    let xy = pixel_xy(pixel);
+    let d = rays[pixel].xyz;
+    let candidates = gather(d);
+    let ddx = pixel_step(xy.x, xy.y, 1u, 0u, d);
+    let ddy = pixel_step(xy.x, xy.y, 0u, 1u, d);
+    let scale = inverseSqrt(f32(params.samples));
+    var color = vec3(0.0);
+    for (var k = 0u; k < params.samples; k++) {
+        let dj = jittered_ray(xy.x, xy.y, params.jitter[k].xy, d);
+        var hj = nearest(candidates, dj, false);
+        if (hj.instance == 0u && candidates.count > 0u) {
+            hj = nearest(gather(dj), dj, false);
+        }
+        color += shade(dj, hj, ddx, ddy, scale);
+    }
+    write_color(pixel, color / f32(params.samples));
 }
