@@ -1,4 +1,4 @@
-//! Mip chains for the resolve's texture filtering (resolve.wgsl, `sample_filtered`).
+//! Mip chains for the resolve's texture filtering (resolve.wgsl, `sample_footprint`).
 //!
 //! A pixel's ray footprint on a surface can cover many texels; sampling the full-resolution
 //! texture at one point then aliases texture detail at the pixel scale, which no lens and sensor

@@ -24,9 +24,12 @@ const RESOLVE_WGSL: &str = include_str!("resolve.wgsl");
 const TRANSFORM_WGSL: &str = include_str!("transform.wgsl");
 
 const FACE_UNIFORM_STRIDE: u64 = 256;
-/// Cube faces. The visibility texture holds every face's fill layer, then every face's edge layer.
+/// Cube faces: one layer each of the visibility texture, whose texels hold the fill's
+/// (instance, triangle) in red and green and the edge layer's in blue and alpha.
 const FACES: u32 = 6;
 const WORKGROUP: u32 = 8;
+/// Fill (instance, triangle) in red and green, the edge layer's in blue and alpha.
+const VISIBILITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
 const MAX_SAMPLES: u32 = 16;
 /// Nearer than a micrometre or farther than a kilometre is no camera's near plane.
 pub const NEAR_RANGE: std::ops::RangeInclusive<f64> = 1e-6..=1e3;
@@ -68,7 +71,7 @@ struct Params {
     srgb_to_linear: [[f32; 4]; 64],
 }
 
-/// The cube faces' visibility buffer (fill and edge layers) and depth. Sized for the largest face any lens has needed
+/// The cube faces' visibility buffer (fill and edge ids in one texel) and depth. Sized for the largest face any lens has needed
 /// so far; a lens with smaller faces draws into the top-left corner through the viewport, so a
 /// rig of lenses with different pitches never reallocates.
 struct CubeTargets {
@@ -339,17 +342,15 @@ impl Renderer {
             immediate_size: 0,
         });
         let visibility_pipeline = |label: &str, entry_point: &str, topology: wgpu::PrimitiveTopology, layer: usize| {
-            let id_target = |written: bool| {
-                Some(wgpu::ColorTargetState {
-                    format: wgpu::TextureFormat::Rg32Uint,
-                    blend: None,
-                    write_mask: if written {
-                        wgpu::ColorWrites::ALL
-                    } else {
-                        wgpu::ColorWrites::empty()
-                    },
-                })
-            };
+            // The fill writes red and green, the edges and corners blue and alpha.
+            let id_target = Some(wgpu::ColorTargetState {
+                format: VISIBILITY_FORMAT,
+                blend: None,
+                write_mask: [
+                    wgpu::ColorWrites::RED | wgpu::ColorWrites::GREEN,
+                    wgpu::ColorWrites::BLUE | wgpu::ColorWrites::ALPHA,
+                ][layer],
+            });
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&visibility_layout),
@@ -376,7 +377,7 @@ impl Renderer {
                     module: &visibility_module,
                     entry_point: Some(["fs_main", "fs_edge"][layer]),
                     compilation_options: Default::default(),
-                    targets: &[id_target(layer == 0), id_target(layer == 1)],
+                    targets: &[id_target],
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -596,17 +597,15 @@ impl Renderer {
         for f in 0..face_count {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("visibility"),
-                color_attachments: &[f, f + FACES].map(|layer| {
-                    Some(wgpu::RenderPassColorAttachment {
-                        view: &targets.layers[layer as usize],
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })
-                }),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &targets.layers[f as usize],
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                     view: &targets.depth_view,
                     depth_ops: Some(wgpu::Operations {
@@ -761,7 +760,7 @@ impl Renderer {
         let size = wgpu::Extent3d {
             width: capacity,
             height: capacity + 1,
-            depth_or_array_layers: 2 * FACES,
+            depth_or_array_layers: FACES,
         };
         let visibility = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("visibility"),
@@ -769,11 +768,11 @@ impl Renderer {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rg32Uint,
+            format: VISIBILITY_FORMAT,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
             view_formats: &[],
         });
-        let layers = (0..2 * FACES)
+        let layers = (0..FACES)
             .map(|layer| {
                 visibility.create_view(&wgpu::TextureViewDescriptor {
                     dimension: Some(wgpu::TextureViewDimension::D2),

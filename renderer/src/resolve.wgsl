@@ -161,7 +161,8 @@ fn face_of(d: vec3<f32>) -> u32 {
 }
 
 // The distinct (instance, triangle) ids that the 3×3 visibility texels around a direction show:
-// `ids[0..fill)` from the face's fill layer, `ids[fill..count)` from its edge layer
+// `ids[0..fill)` from the face's fill layer (each texel's red and green), `ids[fill..count)`
+// from its edge layer (blue and alpha)
 // (visibility.wgsl), which holds mostly what lies in front of the fill and is empty almost
 // everywhere. At most 9, as many as the fill alone can give (so where the fill already shows 9
 // distinct triangles, edge candidates are dropped): with room for 18, lavapipe's resolve
@@ -191,30 +192,71 @@ fn gather(d: vec3<f32>) -> Candidates {
     let last = i32(params.face_size) - 1;
     let cx = clamp(i32(floor(s)), 0, last);
     let cy = clamp(i32(floor(t)), 0, last);
+    // The window clamped to the face: at its border a texel comes twice in a row, which adds no
+    // candidate and keeps their order. Written out, so that the texels stay in registers.
+    let w0 = texel_ids(f, cx - 1, cy - 1);
+    let w1 = texel_ids(f, cx, cy - 1);
+    let w2 = texel_ids(f, cx + 1, cy - 1);
+    let w3 = texel_ids(f, cx - 1, cy);
+    let w4 = texel_ids(f, cx, cy);
+    let w5 = texel_ids(f, cx + 1, cy);
+    let w6 = texel_ids(f, cx - 1, cy + 1);
+    let w7 = texel_ids(f, cx, cy + 1);
+    let w8 = texel_ids(f, cx + 1, cy + 1);
     // The fill layer's ids first, then the edge layer's.
-    for (var layer = 0u; layer < 2u; layer++) {
-        for (var y = max(cy - 1, 0); y <= min(cy + 1, last); y++) {
-            for (var x = max(cx - 1, 0); x <= min(cx + 1, last); x++) {
-                let id = textureLoad(visibility, vec2(x, y), i32(f + 6u * layer), 0).xy;
-                if (id.x == 0u) {
-                    c.open = c.open || layer == 0u;
-                    continue;
-                }
-                var repeated = false;
-                for (var k = 0u; k < c.count; k++) {
-                    repeated = repeated || all(c.ids[k] == id);
-                }
-                if (!repeated && c.count < MAX_CANDIDATES) {
-                    c.ids[c.count] = id;
-                    c.count++;
-                }
-            }
-        }
-        if (layer == 0u) {
-            c.fill = c.count;
-        }
-    }
+    add(&c, w0.xy, true);
+    add(&c, w1.xy, true);
+    add(&c, w2.xy, true);
+    add(&c, w3.xy, true);
+    add(&c, w4.xy, true);
+    add(&c, w5.xy, true);
+    add(&c, w6.xy, true);
+    add(&c, w7.xy, true);
+    add(&c, w8.xy, true);
+    c.fill = c.count;
+    add(&c, w0.zw, false);
+    add(&c, w1.zw, false);
+    add(&c, w2.zw, false);
+    add(&c, w3.zw, false);
+    add(&c, w4.zw, false);
+    add(&c, w5.zw, false);
+    add(&c, w6.zw, false);
+    add(&c, w7.zw, false);
+    add(&c, w8.zw, false);
     return c;
+}
+
+fn texel_ids(f: u32, x: i32, y: i32) -> vec4<u32> {
+    let last = i32(params.face_size) - 1;
+    return textureLoad(visibility, vec2(clamp(x, 0, last), clamp(y, 0, last)), i32(f), 0);
+}
+
+// One texel's id into the candidates, unless it is empty (from the fill: the window is open) or
+// there already, or they are full.
+fn add(c: ptr<function, Candidates>, id: vec2<u32>, fill: bool) {
+    if (id.x == 0u) {
+        (*c).open = (*c).open || fill;
+        return;
+    }
+    // Written out with fixed indices: lavapipe keeps the candidates in registers then, where a
+    // loop over them indexes the array per lane (the unrolled gather took 0.8 of the loop's time,
+    // `bench --bin render`). Unused slots hold (0, 0), which no id equals.
+    let n = (*c).count;
+    let ids = (*c).ids;
+    let repeated = all(ids[0] == id) || all(ids[1] == id) || all(ids[2] == id) || all(ids[3] == id)
+        || all(ids[4] == id) || all(ids[5] == id) || all(ids[6] == id) || all(ids[7] == id) || all(ids[8] == id);
+    if (!repeated && n < MAX_CANDIDATES) {
+        (*c).ids[0] = select(ids[0], id, n == 0u);
+        (*c).ids[1] = select(ids[1], id, n == 1u);
+        (*c).ids[2] = select(ids[2], id, n == 2u);
+        (*c).ids[3] = select(ids[3], id, n == 3u);
+        (*c).ids[4] = select(ids[4], id, n == 4u);
+        (*c).ids[5] = select(ids[5], id, n == 5u);
+        (*c).ids[6] = select(ids[6], id, n == 6u);
+        (*c).ids[7] = select(ids[7], id, n == 7u);
+        (*c).ids[8] = select(ids[8], id, n == 8u);
+        (*c).count = n + 1u;
+    }
 }
 
 fn small(instance: u32) -> bool {
@@ -423,30 +465,52 @@ fn sample_lod(m: Material, uv: vec2<f32>, lod: f32) -> vec4<f32> {
 // across it instead.
 const MAX_ANISOTROPY: f32 = 4.0;
 
-// The texture filtered over a pixel's footprint, given as the change of uv over one pixel step in
-// each image direction (gx, gy): a line of trilinear samples along the footprint's major axis, at
-// the level of its minor axis (the usual anisotropic approximation of the footprint's ellipse).
-fn sample_filtered(m: Material, uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>) -> vec4<f32> {
+// How a pixel's footprint is sampled: `n` trilinear samples at level `lod`, spaced along `axis`
+// (the footprint's long axis in uv) about its centre.
+struct Footprint {
+    n: f32,
+    lod: f32,
+    axis: vec2<f32>,
+}
+
+// One sample of level 0: the exact answer where a texel covers the footprint.
+fn point_footprint() -> Footprint {
+    return Footprint(1.0, 0.0, vec2(0.0));
+}
+
+// One sample of the last level: the texture's mean, for an unbounded footprint.
+fn mean_footprint(m: Material) -> Footprint {
+    return Footprint(1.0, f32(m.levels), vec2(0.0));
+}
+
+// The footprint given as the change of uv over one pixel step in each image direction (gx, gy):
+// a line of trilinear samples along its major axis, at the level of its minor axis (the usual
+// anisotropic approximation of the footprint's ellipse).
+fn footprint(m: Material, gx: vec2<f32>, gy: vec2<f32>) -> Footprint {
     let size = vec2(f32(m.width), f32(m.height));
     let lx = length(gx * size);
     let ly = length(gy * size);
     let major = max(lx, ly);
     let minor = min(lx, ly);
     if (major <= 1.0) {
-        // Magnified: a texel covers the footprint, and the point sample is the exact answer.
-        return sample_level(level(m, 0u), uv);
+        // Magnified.
+        return point_footprint();
     }
     if (!(major < 1e30)) {
-        return sample_lod(m, uv, f32(m.levels));
+        return mean_footprint(m);
     }
     let n = clamp(ceil(major / max(minor, 1e-20)), 1.0, MAX_ANISOTROPY);
-    let lod = log2(max(major / n, 1e-20));
-    let axis = select(gy, gx, lx >= ly);
+    return Footprint(n, log2(max(major / n, 1e-20)), select(gy, gx, lx >= ly));
+}
+
+// The texture filtered over the footprint. One sampling loop for every kind of footprint, so
+// that lavapipe, which runs every branch for every lane, has one copy of the texel code to run.
+fn sample_footprint(m: Material, uv: vec2<f32>, f: Footprint) -> vec4<f32> {
     var c = vec4(0.0);
-    for (var i = 0.0; i < n; i += 1.0) {
-        c += sample_lod(m, uv + axis * ((i + 0.5) / n - 0.5), lod);
+    for (var i = 0.0; i < f.n; i += 1.0) {
+        c += sample_lod(m, uv + f.axis * ((i + 0.5) / f.n - 0.5), f.lod);
     }
-    return c / n;
+    return c / f.n;
 }
 
 fn barycentric(h: Hit) -> vec3<f32> {
@@ -489,17 +553,17 @@ fn shade(d: vec3<f32>, hit: Hit, ddx: vec3<f32>, ddy: vec3<f32>, scale: f32) -> 
         n = -n;
     }
     let m = materials[inst.material];
-    var texture: vec4<f32>;
+    var f = point_footprint();
     if (all(ddx == vec3(0.0)) || all(ddy == vec3(0.0))) {
-        texture = sample_level(level(m, 0u), uv);
+        // No neighbouring ray: full resolution.
     } else if (hx.t > 0.0 && hx.t < 3.0e38 && hy.t > 0.0 && hy.t < 3.0e38) {
-        texture = sample_filtered(m, uv, (uvx - uv) * scale, (uvy - uv) * scale);
+        f = footprint(m, (uvx - uv) * scale, (uvy - uv) * scale);
     } else {
         // A neighbour that misses the plane (past its horizon): the footprint is unbounded, and
         // the texture's mean is what the pixel sees.
-        texture = sample_lod(m, uv, f32(m.levels));
+        f = mean_footprint(m);
     }
-    let albedo = m.base_color * texture;
+    let albedo = m.base_color * sample_footprint(m, uv, f);
     let light = params.ambient.xyz + params.sun_color.xyz * max(dot(n, params.sun_direction.xyz), 0.0);
     return albedo.xyz * light;
 }

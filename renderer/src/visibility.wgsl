@@ -39,7 +39,7 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
 }
 
 // The same triangles' edges as lines, and their corners as points, into a second layer after the
-// fill, depth-tested against it: a triangle thinner than a texel (a pole, a lane mark far away)
+// fill (the texel's blue and alpha), depth-tested against it: a triangle thinner than a texel (a pole, a lane mark far away)
 // covers no texel centre, but the line rule gives its edges a fragment in every texel row or
 // column they cross, and a triangle smaller than a texel still gets one at each corner. Without
 // them the exact resolve never sees such a triangle among its candidates. A layer of their own,
@@ -73,12 +73,14 @@ fn behind(v: VertexOut) -> VertexOut {
     return out;
 }
 
+// The fill's id goes to red and green, the edge layer's to blue and alpha (each pipeline's write
+// mask keeps the other's): one texel holds both, so the resolve loads each texel once.
 @fragment
-fn fs_main(in: VertexOut) -> @location(0) vec2<u32> {
-    return in.id;
+fn fs_main(in: VertexOut) -> @location(0) vec4<u32> {
+    return vec4(in.id, 0u, 0u);
 }
 
 @fragment
-fn fs_edge(in: VertexOut) -> @location(1) vec2<u32> {
-    return in.id;
+fn fs_edge(in: VertexOut) -> @location(0) vec4<u32> {
+    return vec4(0u, 0u, in.id);
 }
