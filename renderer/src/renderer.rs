@@ -110,7 +110,7 @@ struct Pipelines {
     dispatch_layout: wgpu::BindGroupLayout,
     transform_layout: wgpu::BindGroupLayout,
     transform_pipeline: wgpu::ComputePipeline,
-    /// Triangles, their edges and their corners, each with its vertices per triangle.
+    /// Triangles, their edges and their corners.
     visibility_pipelines: [wgpu::RenderPipeline; 3],
     /// `cs_main`, `cs_slow`, `cs_further`, `cs_color`, in the order they run.
     resolve_pipelines: [wgpu::ComputePipeline; 4],
@@ -124,7 +124,15 @@ pub struct Renderer {
     pipelines: Pipelines,
     targets: Option<CubeTargets>,
     outputs: Option<Outputs>,
-    rays: Vec<(Camera, wgpu::Buffer)>,
+    rays: Vec<LensTables>,
+}
+
+/// What the renderer keeps per lens: its ray table on the GPU, and the cube texels the resolve
+/// reads for it (`cube::read_windows`), which are all the visibility pass draws.
+struct LensTables {
+    lens: Camera,
+    rays: wgpu::Buffer,
+    windows: [Option<cube::FaceWindow>; FACES as usize],
 }
 
 fn buffer_entry(
@@ -270,6 +278,7 @@ impl Renderer {
                 storage_entry(4, compute, true),
                 storage_entry(5, compute, true),
                 storage_entry(6, both, true),
+                storage_entry(7, wgpu::ShaderStages::VERTEX, true),
             ],
         });
         let transform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -557,7 +566,7 @@ impl Renderer {
             cube::face_size(view.lens, &self.settings).min(self.gpu.device.limits().max_texture_dimension_2d);
         self.ensure_targets(face_size);
         self.ensure_outputs(width as u64 * height as u64);
-        let ray_index = self.ray_buffer(view.lens);
+        let lens_index = self.lens_tables(view.lens, face_size, face_count);
         let device = &self.gpu.device;
 
         let start = Instant::now();
@@ -573,6 +582,7 @@ impl Renderer {
                 gpu_scene.texels.as_entire_binding(),
                 gpu_scene.adjacency.as_entire_binding(),
                 gpu_scene.camera_positions.as_entire_binding(),
+                gpu_scene.corners.as_entire_binding(),
             ]),
         });
         let targets = self.targets.as_ref().expect("ensured above");
@@ -594,7 +604,12 @@ impl Renderer {
             let groups = gpu_scene.camera_vertex_count.div_ceil(64);
             pass.dispatch_workgroups(groups.min(65535), groups.div_ceil(65535), 1);
         }
+        let windows = self.rays[lens_index].windows;
         for f in 0..face_count {
+            // A face the lens reads nothing of is not drawn (nor read).
+            let Some(window) = windows[f as usize] else {
+                continue;
+            };
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("visibility"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -619,15 +634,17 @@ impl Renderer {
                 multiview_mask: None,
             });
             pass.set_viewport(0.0, 0.0, face_size as f32, face_size as f32, 0.0, 1.0);
-            pass.set_scissor_rect(0, 0, face_size, face_size);
+            pass.set_scissor_rect(window.x, window.y, window.width, window.height);
             pass.set_bind_group(0, &scene_group, &[]);
             pass.set_bind_group(1, &self.pipelines.face_bind_group, &[f * FACE_UNIFORM_STRIDE as u32]);
-            for (pipeline, per_triangle) in self.pipelines.visibility_pipelines.iter().zip([3, 6, 3]) {
+            for (p, pipeline) in self.pipelines.visibility_pipelines.iter().enumerate() {
                 pass.set_pipeline(pipeline);
                 for (i, &(centre, radius)) in bounds.iter().enumerate() {
                     let triangles = gpu_scene.triangles_of(scene, i);
+                    // Triangles (3 vertices each), their edges (6), their corners (one point per vertex).
+                    let vertices = [3 * triangles, 6 * triangles, gpu_scene.corners_of(scene, i)][p];
                     if triangles > 0 && cube::sphere_reaches_face(f as usize, centre, radius, self.settings.near) {
-                        pass.draw(0..per_triangle * triangles, i as u32..i as u32 + 1);
+                        pass.draw(0..vertices, i as u32..i as u32 + 1);
                     }
                 }
             }
@@ -666,7 +683,7 @@ impl Renderer {
             layout: &self.pipelines.resolve_layout,
             entries: &bindings([
                 self.pipelines.params.as_entire_binding(),
-                self.rays[ray_index].1.as_entire_binding(),
+                self.rays[lens_index].rays.as_entire_binding(),
                 wgpu::BindingResource::TextureView(&targets.array_view),
                 outputs.buffer.as_entire_binding(),
                 outputs.lists.as_entire_binding(),
@@ -852,12 +869,20 @@ impl Renderer {
         });
     }
 
-    /// The lens's ray table on the GPU, computed once per lens.
-    fn ray_buffer(&mut self, camera: &Camera) -> usize {
-        if let Some(i) = self.rays.iter().position(|(c, _)| c == camera) {
+    /// The lens's ray table on the GPU and the texels it reads, computed once per lens (its
+    /// face size and count are the lens's, given the settings).
+    fn lens_tables(&mut self, camera: &Camera, face_size: u32, face_count: u32) -> usize {
+        if let Some(i) = self.rays.iter().position(|t| t.lens == *camera) {
             return i;
         }
         let table = RayTable::new(camera);
+        // The jittered colour rays, which only the colour pass casts, and only with samples > 1.
+        let samples = self.settings.color_samples as usize;
+        let offsets: Vec<[f32; 2]> = jitter()[..if samples > 1 { samples } else { 0 }]
+            .iter()
+            .map(|j| [j[0], j[1]])
+            .collect();
+        let windows = cube::read_windows(&table.rays, table.width, table.height, &offsets, face_size, face_count);
         let buffer = self.gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("rays"),
             contents: bytemuck::cast_slice(&table.rays),
@@ -866,7 +891,11 @@ impl Renderer {
         if self.rays.len() >= RAY_CACHE {
             self.rays.remove(0);
         }
-        self.rays.push((*camera, buffer));
+        self.rays.push(LensTables {
+            lens: *camera,
+            rays: buffer,
+            windows,
+        });
         self.rays.len() - 1
     }
 }

@@ -30,7 +30,8 @@ pub(crate) struct GpuInstance {
     pub material: u32,
     pub label: u32,
     pub camera_base: u32,
-    pub _pad: [u32; 2],
+    pub first_corner: u32,
+    pub _pad: u32,
 }
 
 #[repr(C)]
@@ -51,6 +52,9 @@ struct MeshRange {
     base_vertex: u32,
     first_index: u32,
     triangle_count: u32,
+    /// This mesh's entries in the scene's corner list (`first_corners`).
+    first_corner: u32,
+    corner_count: u32,
     /// A sphere around the mesh in its own frame (centre, radius), for culling cube faces.
     bound: (DVec3, f64),
 }
@@ -59,6 +63,7 @@ pub struct GpuScene {
     pub(crate) vertices: wgpu::Buffer,
     pub(crate) indices: wgpu::Buffer,
     pub(crate) adjacency: wgpu::Buffer,
+    pub(crate) corners: wgpu::Buffer,
     pub(crate) materials: wgpu::Buffer,
     pub(crate) texels: wgpu::Buffer,
     pub(crate) instances: wgpu::Buffer,
@@ -91,9 +96,13 @@ impl GpuScene {
         let mut vertices = Vec::new();
         let mut indices = Vec::new();
         let mut adjacency = Vec::new();
+        let mut corners = Vec::new();
         let mut meshes = Vec::with_capacity(scene.meshes.len());
         for mesh in &scene.meshes {
+            let first = first_corners(&mesh.indices);
             meshes.push(MeshRange {
+                first_corner: corners.len() as u32,
+                corner_count: first.len() as u32,
                 vertex_count: mesh.positions.len() as u32,
                 base_vertex: vertices.len() as u32,
                 first_index: indices.len() as u32,
@@ -113,6 +122,7 @@ impl GpuScene {
             }
             indices.extend_from_slice(&mesh.indices);
             adjacency.extend(triangle_neighbours(&mesh.positions, &mesh.indices));
+            corners.extend(first);
         }
         // The mip chains index every texel: a texture whose bytes do not match its size is an
         // error here, not a panic.
@@ -181,6 +191,7 @@ impl GpuScene {
             vertices: storage(gpu, "vertices", bytemuck::cast_slice(&vertices))?,
             indices: storage(gpu, "indices", bytemuck::cast_slice(&indices))?,
             adjacency: storage(gpu, "adjacency", bytemuck::cast_slice(&adjacency))?,
+            corners: storage(gpu, "corners", bytemuck::cast_slice(&corners))?,
             materials: storage(gpu, "materials", bytemuck::cast_slice(&materials))?,
             texels: storage(gpu, "texels", &texels)?,
             instances,
@@ -204,6 +215,11 @@ impl GpuScene {
 
     pub(crate) fn triangles_of(&self, scene: &Scene, instance: usize) -> u32 {
         self.meshes[scene.instances[instance].mesh].triangle_count
+    }
+
+    /// How many corners the visibility pass draws as points for an instance: one per vertex.
+    pub(crate) fn corners_of(&self, scene: &Scene, instance: usize) -> u32 {
+        self.meshes[scene.instances[instance].mesh].corner_count
     }
 
     /// The instance table for a camera at `camera_to_world`, at time t: every transform relative
@@ -241,7 +257,8 @@ impl GpuScene {
                     material: inst.material as u32,
                     label: inst.class.id() as u32 | (inst.id as u32) << 8,
                     camera_base: self.camera_bases[i],
-                    _pad: [0; 2],
+                    first_corner: range.first_corner,
+                    _pad: 0,
                 }
             })
             .collect();
@@ -259,6 +276,17 @@ fn camera_vertex_count_estimate(scene: &Scene, meshes: &[MeshRange]) -> usize {
         .iter()
         .map(|i| meshes[i.mesh].vertex_count as usize)
         .sum()
+}
+
+/// For each vertex the triangles use, the first place in the index list that names it
+/// (3 · triangle + corner), in that order. The visibility pass draws each vertex once as a point, for the first
+/// triangle that has it: a point per triangle corner drew every shared vertex again at the same
+/// depth, where it loses the depth test to the first (`Greater`), so the texels end the same.
+pub(crate) fn first_corners(indices: &[u32]) -> Vec<u32> {
+    let mut seen = std::collections::HashSet::new();
+    (0..indices.len() as u32 / 3 * 3)
+        .filter(|&q| seen.insert(indices[q as usize]))
+        .collect()
 }
 
 /// No neighbour across this edge.
@@ -312,6 +340,13 @@ pub(crate) fn triangle_neighbours(positions: &[[f32; 3]], indices: &[u32]) -> Ve
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_vertex_is_drawn_once_at_its_first_corner() {
+        // Two triangles sharing vertices 1 and 2, and a trailing index that is no triangle.
+        assert_eq!(first_corners(&[0, 1, 2, 2, 1, 3, 4]), vec![0, 1, 2, 5]);
+        assert!(first_corners(&[]).is_empty());
+    }
 
     #[test]
     fn neighbours_connect_across_shared_and_duplicated_corners() {

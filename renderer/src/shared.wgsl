@@ -17,7 +17,8 @@ struct Instance {
     material: u32,
     label: u32,             // class | instance id << 8
     camera_base: u32,       // this instance's first vertex in the per-view camera-space positions
-    _pad0: u32, _pad1: u32,
+    first_corner: u32,      // its mesh's first entry in the corner list (visibility.wgsl)
+    _pad0: u32,
 }
 
 // Cube faces around the camera centre, as rows (right, down, forward) in the camera frame.

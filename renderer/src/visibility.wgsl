@@ -6,6 +6,8 @@
 @group(0) @binding(1) var<storage, read> indices: array<u32>;
 @group(0) @binding(2) var<storage, read> instances: array<Instance>;
 @group(0) @binding(6) var<storage, read> camera_positions: array<vec4<f32>>;
+// Per mesh, for each vertex, the first place in its index list that names it (3 · triangle + corner).
+@group(0) @binding(7) var<storage, read> corners: array<u32>;
 
 struct Face {
     index: u32,
@@ -61,9 +63,12 @@ fn vs_edge(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
     return behind(corner(ii, edge / 3u, (edge % 3u + vi % 2u) % 3u));
 }
 
+// One point per vertex, for the first triangle that has it: the same vertex drawn for a later
+// triangle has the same depth and loses to the first.
 @vertex
 fn vs_corner(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> VertexOut {
-    return behind(corner(ii, vi / 3u, vi % 3u));
+    let q = corners[instances[ii].first_corner + vi];
+    return behind(corner(ii, q / 3u, q % 3u));
 }
 
 fn behind(v: VertexOut) -> VertexOut {
