@@ -123,9 +123,22 @@ fn intersect(id: vec2<u32>, d: vec3<f32>) -> Hit {
 // From a triangle the ray misses, step across the edge on the far side of the ray's crossing
 // of its plane until a triangle contains the crossing: exact where the cube's texels are coarser
 // than the triangles (the ground near the horizon, slivers at a pole).
+//
+// Each step depends on the triangle alone, so a walk that comes back to a triangle goes round
+// that cycle, none of whose triangles holds the crossing, until MAX_WALK: it ends there as a miss
+// at once (Brent's check against the triangle at the last power-of-two step). Most walks that
+// miss are such cycles, round a mesh the ray passes by: on the default parking lot this took the
+// steps walked per camera from about 3 million to 0.4 million.
 fn walk(start: vec2<u32>, d: vec3<f32>) -> Hit {
     var id = start;
+    var mark = start.y;
     for (var step = 0u; step < MAX_WALK; step++) {
+        if (step > 0u && id.y == mark) {
+            return no_hit();
+        }
+        if ((step & (step - 1u)) == 0u) {
+            mark = id.y;
+        }
         let h = plane_hit(id, d);
         if (!(h.t > params.near && h.t < 3.0e38)) {
             return no_hit();
