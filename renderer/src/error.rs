@@ -16,10 +16,12 @@ pub enum RenderError {
          unset it or set it to vulkan"
     )]
     NoWorkingAdapter(String),
-    #[error("{what} needs {needed} bytes in one GPU buffer, more than this adapter's {limit} ({adapter})")]
+    #[error("{what} needs {needed} {unit}, more than this adapter's {limit} ({adapter})")]
     TooLarge {
         what: String,
         needed: u64,
+        /// What is counted: "bytes in one GPU buffer", "workgroups in one dispatch".
+        unit: &'static str,
         limit: u64,
         adapter: String,
     },

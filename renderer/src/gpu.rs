@@ -94,6 +94,7 @@ impl Gpu {
             return Err(RenderError::TooLarge {
                 what: what.to_string(),
                 needed: bytes,
+                unit: "bytes in one GPU buffer",
                 limit,
                 adapter: self.describe(),
             });

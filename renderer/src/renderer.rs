@@ -97,6 +97,8 @@ struct Outputs {
 
 /// The resolve's pixel lists (resolve.wgsl): the further search, the slow pass, jittered colour.
 const LISTS: u64 = 3;
+/// Listed pixels per workgroup of the later passes (resolve.wgsl's LIST_GROUP).
+const LIST_GROUP: u64 = 256;
 
 /// Bytes of the pixel lists for a pixel count: four words of counts, then each list.
 fn list_bytes(pixels: u64) -> u64 {
@@ -477,7 +479,20 @@ impl Renderer {
             pixels * size_of::<[f32; 4]>() as u64,
         )?;
         self.gpu
-            .fits(&format!("the resolve's pixel lists for {size}"), list_bytes(pixels))
+            .fits(&format!("the resolve's pixel lists for {size}"), list_bytes(pixels))?;
+        // A later pass may list every pixel, one workgroup per LIST_GROUP of them.
+        let groups = pixels.div_ceil(LIST_GROUP);
+        let most = self.gpu.device.limits().max_compute_workgroups_per_dimension as u64;
+        if groups > most {
+            return Err(RenderError::TooLarge {
+                what: format!("the resolve's later passes over {size}"),
+                needed: groups,
+                unit: "workgroups in one dispatch",
+                limit: most,
+                adapter: self.gpu.describe(),
+            });
+        }
+        Ok(())
     }
 
     /// The adapter in use, for logs and benchmark reports.

@@ -60,7 +60,9 @@ struct Params {
 @group(2) @binding(0) var<storage, read_write> later_dispatch: array<atomic<u32>, 6>;
 // `cs_slow`'s indirect dispatch, counted by `cs_main` alone.
 @group(3) @binding(0) var<storage, read_write> slow_dispatch: array<atomic<u32>, 3>;
-const LIST_GROUP: u32 = 64u;
+// Every list fits one dispatch's 65 535 workgroups for any image a binding can hold (Renderer::
+// check_view refuses larger ones).
+const LIST_GROUP: u32 = 256u;
 // The lists: pixels for the further search, for the walk, and for jittered colour.
 const FURTHER: u32 = 0u;
 const SLOW: u32 = 1u;
@@ -737,7 +739,7 @@ fn pixel_xy(pixel: u32) -> vec2<u32> {
 }
 
 // The main pass's pixels that need the mesh walk (rays between the fill's triangles).
-@compute @workgroup_size(64)
+@compute @workgroup_size(256)
 fn cs_slow(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= list_length(SLOW)) {
         return;
@@ -751,7 +753,7 @@ fn cs_slow(@builtin(global_invocation_id) gid: vec3<u32>) {
 
 // The further search (`nearest`) for the listed pixels. It replaces their distance and label;
 // their colour is the other passes'.
-@compute @workgroup_size(64)
+@compute @workgroup_size(256)
 fn cs_further(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= list_length(FURTHER)) {
         return;
@@ -766,7 +768,7 @@ fn cs_further(@builtin(global_invocation_id) gid: vec3<u32>) {
 
 // Jittered colour rays for the listed pixels, which show more than one surface. The rays stay
 // within the pixel, so they share the centre's candidates.
-@compute @workgroup_size(64)
+@compute @workgroup_size(256)
 fn cs_color(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= list_length(COLOR)) {
         return;
