@@ -1,7 +1,8 @@
 // The exact resolve: for every fisheye pixel, the exact ray from the lens's ray table, the
 // candidate triangles that the cube's visibility buffer holds around that direction, and an
 // exact ray–triangle intersection. Distance, class and instance come from the pixel-centre ray;
-// colour averages jittered rays.
+// colour from one sample filtered over the pixel's footprint where the pixel shows one surface,
+// else from jittered rays. Four passes (`cs_main` and the three over its pixel lists, at the end).
 
 @group(0) @binding(0) var<storage, read> vertices: array<Vertex>;
 @group(0) @binding(1) var<storage, read> indices: array<u32>;
@@ -207,8 +208,9 @@ fn gather(d: vec3<f32>) -> Candidates {
     let last = i32(params.face_size) - 1;
     let cx = clamp(i32(floor(s)), 0, last);
     let cy = clamp(i32(floor(t)), 0, last);
-    // The window clamped to the face: at its border a texel comes twice in a row, which adds no
-    // candidate and keeps their order. Written out, so that the texels stay in registers.
+    // The window clamped to the face: at its border some texels come again after their first
+    // visit, which adds no candidate and keeps their order. Written out, so that the texels stay
+    // in registers.
     let w0 = texel_ids(f, cx - 1, cy - 1);
     let w1 = texel_ids(f, cx, cy - 1);
     let w2 = texel_ids(f, cx + 1, cy - 1);
@@ -254,8 +256,9 @@ fn add(c: ptr<function, Candidates>, id: vec2<u32>, fill: bool) {
         return;
     }
     // Written out with fixed indices: lavapipe keeps the candidates in registers then, where a
-    // loop over them indexes the array per lane (the unrolled gather took 0.8 of the loop's time,
-    // `bench --bin render`). Unused slots hold (0, 0), which no id equals.
+    // loop over them indexes the array per lane (the window and this test written out took the
+    // resolve from 447–469 to 346–364 ms per 1280×966 camera, `bench --bin render`). Unused slots
+    // hold (0, 0), which no id equals.
     let n = (*c).count;
     let ids = (*c).ids;
     let repeated = all(ids[0] == id) || all(ids[1] == id) || all(ids[2] == id) || all(ids[3] == id)
