@@ -61,8 +61,8 @@ struct Params {
 @group(2) @binding(0) var<storage, read_write> later_dispatch: array<atomic<u32>, 6>;
 // `cs_slow`'s indirect dispatch, counted by `cs_main` alone.
 @group(3) @binding(0) var<storage, read_write> slow_dispatch: array<atomic<u32>, 3>;
-// Every list fits one dispatch's 65 535 workgroups for any image a binding can hold (Renderer::
-// check_view refuses larger ones).
+// Renderer::check_view refuses an image whose lists could need more workgroups than one dispatch
+// may have (`max_compute_workgroups_per_dimension`, 65 535 on lavapipe: 16.7 megapixels).
 const LIST_GROUP: u32 = 256u;
 // The lists: pixels for the further search, for the walk, and for jittered colour.
 const FURTHER: u32 = 0u;
@@ -282,7 +282,7 @@ fn small(instance: u32) -> bool {
 }
 
 // Whether `nearest(c, d, true)` could find more than `hit`: a candidate it would search further
-// (`missed`: the candidates the ray misses, from `intersections`). True for about 2 % of the
+// (`missed`: the candidates the ray misses, from `intersections`). True for about 1.3 % of the
 // pixels of the default parking lot, which are listed for `cs_further`, so that the main pass's
 // own code stays the lean search.
 fn needs_further(c: Candidates, missed: u32, hit: Hit) -> bool {

@@ -1,6 +1,7 @@
 // The visibility buffer: for every texel of a cube face, which (instance, triangle) is nearest.
 // Vertices are pulled from storage buffers, so one draw per instance needs no vertex layout and
-// the triangle id is simply vertex_index / 3 (vertex_index / 6 for the edges' lines).
+// the triangle id is simply vertex_index / 3 (vertex_index / 6 for the edges' lines; the corners'
+// points look theirs up in `corners`).
 
 @group(0) @binding(0) var<storage, read> vertices: array<Vertex>;
 @group(0) @binding(1) var<storage, read> indices: array<u32>;
