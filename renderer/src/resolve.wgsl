@@ -467,18 +467,6 @@ fn sample_level(l: Level, uv: vec2<f32>) -> vec4<f32> {
     return mix(top, bottom, fy);
 }
 
-// Trilinear: between the two levels around `lod` (0 = full resolution).
-fn sample_lod(m: Material, uv: vec2<f32>, lod: f32) -> vec4<f32> {
-    let top = f32(m.levels - 1u);
-    let l = clamp(lod, 0.0, top);
-    let k = floor(l);
-    let near = sample_level(level(m, u32(k)), uv);
-    if (l == k) {
-        return near;
-    }
-    return mix(near, sample_level(level(m, u32(k) + 1u), uv), l - k);
-}
-
 // More trilinear samples along the footprint's long axis than this, and the footprint is blurred
 // across it instead.
 const MAX_ANISOTROPY: f32 = 4.0;
@@ -521,12 +509,28 @@ fn footprint(m: Material, gx: vec2<f32>, gy: vec2<f32>) -> Footprint {
     return Footprint(n, log2(max(major / n, 1e-20)), select(gy, gx, lx >= ly));
 }
 
-// The texture filtered over the footprint. One sampling loop for every kind of footprint, so
-// that lavapipe, which runs every branch for every lane, has one copy of the texel code to run.
+// The texture filtered over the footprint: the mean of `n` trilinear samples, each between the
+// two levels around `lod` (0 = full resolution), or of the one level where `lod` is whole.
+//
+// One loop over (sample, level) pairs, with one copy of the texel code in it: lavapipe runs every
+// branch for every lane, so a trilinear sample written as two level samples cost every lane both,
+// and its separate branches each a copy.
 fn sample_footprint(m: Material, uv: vec2<f32>, f: Footprint) -> vec4<f32> {
+    let l = clamp(f.lod, 0.0, f32(m.levels - 1u));
+    let k = floor(l);
+    let levels = select(2u, 1u, l == k);
     var c = vec4(0.0);
-    for (var i = 0.0; i < f.n; i += 1.0) {
-        c += sample_lod(m, uv + f.axis * ((i + 0.5) / f.n - 0.5), f.lod);
+    var near = vec4(0.0);
+    for (var q = 0u; q < u32(f.n) * levels; q++) {
+        let i = f32(q / levels);
+        let s = sample_level(level(m, u32(k) + q % levels), uv + f.axis * ((i + 0.5) / f.n - 0.5));
+        if (levels == 1u) {
+            c += s;
+        } else if (q % 2u == 0u) {
+            near = s;
+        } else {
+            c += mix(near, s, l - k);
+        }
     }
     return c / f.n;
 }
