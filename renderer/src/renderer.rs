@@ -126,7 +126,7 @@ pub struct Renderer {
     pipelines: Pipelines,
     targets: Option<CubeTargets>,
     outputs: Option<Outputs>,
-    rays: Vec<LensTables>,
+    lenses: Vec<LensTables>,
 }
 
 /// What the renderer keeps per lens: its ray table on the GPU, and the cube texels the resolve
@@ -262,7 +262,7 @@ impl Renderer {
             pipelines,
             targets: None,
             outputs: None,
-            rays: Vec::new(),
+            lenses: Vec::new(),
         })
     }
 
@@ -619,7 +619,7 @@ impl Renderer {
             let groups = gpu_scene.camera_vertex_count.div_ceil(64);
             pass.dispatch_workgroups(groups.min(65535), groups.div_ceil(65535), 1);
         }
-        let windows = self.rays[lens_index].windows;
+        let windows = self.lenses[lens_index].windows;
         for f in 0..face_count {
             // A face the lens reads nothing of is not drawn (nor read).
             let Some(window) = windows[f as usize] else {
@@ -698,7 +698,7 @@ impl Renderer {
             layout: &self.pipelines.resolve_layout,
             entries: &bindings([
                 self.pipelines.params.as_entire_binding(),
-                self.rays[lens_index].rays.as_entire_binding(),
+                self.lenses[lens_index].rays.as_entire_binding(),
                 wgpu::BindingResource::TextureView(&targets.array_view),
                 outputs.buffer.as_entire_binding(),
                 outputs.lists.as_entire_binding(),
@@ -887,7 +887,7 @@ impl Renderer {
     /// The lens's ray table on the GPU and the texels it reads, computed once per lens (its
     /// face size and count are the lens's, given the settings).
     fn lens_tables(&mut self, camera: &Camera, face_size: u32, face_count: u32) -> usize {
-        if let Some(i) = self.rays.iter().position(|t| t.lens == *camera) {
+        if let Some(i) = self.lenses.iter().position(|t| t.lens == *camera) {
             return i;
         }
         let table = RayTable::new(camera);
@@ -903,15 +903,15 @@ impl Renderer {
             contents: bytemuck::cast_slice(&table.rays),
             usage: wgpu::BufferUsages::STORAGE,
         });
-        if self.rays.len() >= RAY_CACHE {
-            self.rays.remove(0);
+        if self.lenses.len() >= RAY_CACHE {
+            self.lenses.remove(0);
         }
-        self.rays.push(LensTables {
+        self.lenses.push(LensTables {
             lens: *camera,
             rays: buffer,
             windows,
         });
-        self.rays.len() - 1
+        self.lenses.len() - 1
     }
 }
 

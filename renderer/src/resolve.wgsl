@@ -339,7 +339,11 @@ fn needs_walk(c: Candidates, missed: u32) -> bool {
 // wanders off. So small instances (a pole, a sign) are intersected whole, and larger ones walked
 // from that triangle's three neighbours, where the face the ray meets usually is one step away.
 fn nearest(c: Candidates, d: vec3<f32>, thorough: bool) -> Hit {
-    let first = intersections(c, d);
+    return nearest_after(c, d, intersections(c, d), thorough);
+}
+
+// `nearest`, given the candidates' `intersections` already computed.
+fn nearest_after(c: Candidates, d: vec3<f32>, first: Intersections, thorough: bool) -> Hit {
     var best = first.hit;
     let missed = first.missed;
     if (needs_walk(c, missed)) {
@@ -671,23 +675,32 @@ fn list_length(k: u32) -> u32 {
     return atomicLoad(&lists[k]);
 }
 
-fn listed(k: u32, i: u32) -> u32 {
-    return atomicLoad(&lists[4u + k * params.width * params.height + i]);
+// Where entry i of list k lies in `lists`.
+fn list_index(k: u32, i: u32) -> u32 {
+    return 4u + k * params.width * params.height + i;
 }
 
-// Appends a pixel to list k, which is FURTHER or COLOR, and counts that list's dispatch up.
-fn list_later(k: u32, pixel: u32) {
+fn listed(k: u32, i: u32) -> u32 {
+    return atomicLoad(&lists[list_index(k, i)]);
+}
+
+// Appends a pixel to list k; true where it opens a new workgroup of that list's pass, whose
+// dispatch the caller counts up.
+fn append(k: u32, pixel: u32) -> bool {
     let slot = atomicAdd(&lists[k], 1u);
-    atomicStore(&lists[4u + k * params.width * params.height + slot], pixel);
-    if (slot % LIST_GROUP == 0u) {
+    atomicStore(&lists[list_index(k, slot)], pixel);
+    return slot % LIST_GROUP == 0u;
+}
+
+// To FURTHER or COLOR.
+fn list_later(k: u32, pixel: u32) {
+    if (append(k, pixel)) {
         atomicAdd(&later_dispatch[select(0u, 3u, k == COLOR)], 1u);
     }
 }
 
 fn list_slow(pixel: u32) {
-    let slot = atomicAdd(&lists[SLOW], 1u);
-    atomicStore(&lists[4u + SLOW * params.width * params.height + slot], pixel);
-    if (slot % LIST_GROUP == 0u) {
+    if (append(SLOW, pixel)) {
         atomicAdd(&slow_dispatch[0], 1u);
     }
 }
@@ -755,7 +768,7 @@ fn cs_slow(@builtin(global_invocation_id) gid: vec3<u32>) {
     let d = rays[pixel].xyz;
     let c = gather(d);
     let first = intersections(c, d);
-    finish(pixel_xy(pixel), c, d, first, nearest(c, d, false));
+    finish(pixel_xy(pixel), c, d, first, nearest_after(c, d, first, false));
 }
 
 // The further search (`nearest`) for the listed pixels. It replaces their distance and label;
