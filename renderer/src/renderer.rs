@@ -87,16 +87,19 @@ struct Outputs {
     pixels: u64,
     buffer: wgpu::Buffer,
     staging: wgpu::Buffer,
-    /// Three counts and a pad, then the pixels of each later pass in turn (resolve.wgsl).
+    /// Four counts, then the pixels of each list in turn (resolve.wgsl).
     lists: wgpu::Buffer,
     /// The further search's and the colour pass's indirect dispatch arguments.
     later_dispatch: wgpu::Buffer,
-    /// The slow pass's, counted by the main pass alone.
+    /// The general pass's, counted by the main pass.
+    general_dispatch: wgpu::Buffer,
+    /// The slow pass's, counted by the general pass.
     slow_dispatch: wgpu::Buffer,
 }
 
-/// The resolve's pixel lists (resolve.wgsl): the further search, the slow pass, jittered colour.
-const LISTS: u64 = 3;
+/// The resolve's pixel lists (resolve.wgsl): the further search, the slow pass, jittered colour,
+/// the general pass.
+const LISTS: u64 = 4;
 /// Listed pixels per workgroup of the later passes (resolve.wgsl's LIST_GROUP).
 const LIST_GROUP: u64 = 256;
 
@@ -114,8 +117,8 @@ struct Pipelines {
     transform_pipeline: wgpu::ComputePipeline,
     /// Triangles, their edges and their corners.
     visibility_pipelines: [wgpu::RenderPipeline; 3],
-    /// `cs_main`, `cs_slow`, `cs_further`, `cs_color`, in the order they run.
-    resolve_pipelines: [wgpu::ComputePipeline; 4],
+    /// `cs_main`, `cs_general`, `cs_slow`, `cs_further`, `cs_color`, in the order they run.
+    resolve_pipelines: [wgpu::ComputePipeline; 5],
     face_bind_group: wgpu::BindGroup,
     params: wgpu::Buffer,
 }
@@ -419,7 +422,8 @@ impl Renderer {
         // The main pass, then the passes over the pixels it lists (resolve.wgsl).
         let (scene, resolve, dispatch) = (Some(&scene_layout), Some(&resolve_layout), Some(&dispatch_layout));
         let resolve_pipelines = [
-            resolve_pipeline("cs_main", &[scene, resolve, dispatch, dispatch]),
+            resolve_pipeline("cs_main", &[scene, resolve, None, dispatch]),
+            resolve_pipeline("cs_general", &[scene, resolve, dispatch, dispatch]),
             resolve_pipeline("cs_slow", &[scene, resolve, dispatch]),
             resolve_pipeline("cs_further", &[scene, resolve]),
             resolve_pipeline("cs_color", &[scene, resolve]),
@@ -712,25 +716,36 @@ impl Renderer {
             })
         };
         let later_group = dispatch_group("later dispatch", &outputs.later_dispatch);
+        let general_group = dispatch_group("general dispatch", &outputs.general_dispatch);
         let slow_group = dispatch_group("slow dispatch", &outputs.slow_dispatch);
         let mut encoder = device.create_command_encoder(&Default::default());
         encoder.clear_buffer(&outputs.lists, 0, Some(16));
         let queue = &self.gpu.queue;
         queue.write_buffer(&outputs.later_dispatch, 0, bytemuck::cast_slice(&[0u32, 1, 1, 0, 1, 1]));
+        queue.write_buffer(&outputs.general_dispatch, 0, bytemuck::cast_slice(&[0u32, 1, 1]));
         queue.write_buffer(&outputs.slow_dispatch, 0, bytemuck::cast_slice(&[0u32, 1, 1]));
-        let [main, slow, further, color] = &self.pipelines.resolve_pipelines;
+        let [main, general, slow, further, color] = &self.pipelines.resolve_pipelines;
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(main);
             pass.set_bind_group(0, &scene_group, &[]);
             pass.set_bind_group(1, &resolve_group, &[]);
-            pass.set_bind_group(2, &later_group, &[]);
-            pass.set_bind_group(3, &slow_group, &[]);
+            pass.set_bind_group(3, &general_group, &[]);
             pass.dispatch_workgroups(width.div_ceil(WORKGROUP), height.div_ceil(WORKGROUP), 1);
         }
         // Each later pass runs as many workgroups as the passes before it counted (a direct
         // dispatch over every pixel cost lavapipe more than all the added work), in a pass of
         // its own: a dispatch's arguments cannot be bound for writing in the same dispatch.
+        {
+            // The general pass hands its walks to the slow pass.
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(general);
+            pass.set_bind_group(0, &scene_group, &[]);
+            pass.set_bind_group(1, &resolve_group, &[]);
+            pass.set_bind_group(2, &later_group, &[]);
+            pass.set_bind_group(3, &slow_group, &[]);
+            pass.dispatch_workgroups_indirect(&outputs.general_dispatch, 0);
+        }
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             pass.set_pipeline(slow);
@@ -873,6 +888,7 @@ impl Renderer {
             })
         };
         let later_dispatch = dispatch("later dispatch", 24);
+        let general_dispatch = dispatch("general dispatch", 12);
         let slow_dispatch = dispatch("slow dispatch", 12);
         self.outputs = Some(Outputs {
             pixels,
@@ -880,6 +896,7 @@ impl Renderer {
             staging,
             lists,
             later_dispatch,
+            general_dispatch,
             slow_dispatch,
         });
     }

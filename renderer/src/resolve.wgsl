@@ -2,7 +2,7 @@
 // candidate triangles that the cube's visibility buffer holds around that direction, and an
 // exact ray–triangle intersection. Distance, class and instance come from the pixel-centre ray;
 // colour from one sample filtered over the pixel's footprint where the pixel shows one surface,
-// else from jittered rays. Four passes (`cs_main` and the three over its pixel lists, at the end).
+// else from jittered rays. Five passes (`cs_main` and the four over pixel lists, at the end).
 
 @group(0) @binding(0) var<storage, read> vertices: array<Vertex>;
 @group(0) @binding(1) var<storage, read> indices: array<u32>;
@@ -59,15 +59,18 @@ struct Params {
 // LIST_GROUP listed pixels. Groups of their own: a pass that takes its dispatch from a buffer
 // must not bind it.
 @group(2) @binding(0) var<storage, read_write> later_dispatch: array<atomic<u32>, 6>;
-// `cs_slow`'s indirect dispatch, counted by `cs_main` alone.
-@group(3) @binding(0) var<storage, read_write> slow_dispatch: array<atomic<u32>, 3>;
+// The indirect dispatch of the pass next in line, which takes the pixels this one hands off:
+// `cs_general`'s, counted by `cs_main`, and `cs_slow`'s, counted by `cs_general`.
+@group(3) @binding(0) var<storage, read_write> next_dispatch: array<atomic<u32>, 3>;
 // Renderer::check_view refuses an image whose lists could need more workgroups than one dispatch
 // may have (`max_compute_workgroups_per_dimension`, 65 535 on lavapipe: 16.7 megapixels).
 const LIST_GROUP: u32 = 256u;
-// The lists: pixels for the further search, for the walk, and for jittered colour.
+// The lists: pixels for the further search, for the walk, for jittered colour, and for the
+// general resolve.
 const FURTHER: u32 = 0u;
 const SLOW: u32 = 1u;
 const COLOR: u32 = 2u;
+const GENERAL: u32 = 3u;
 
 struct Hit {
     t: f32,
@@ -197,29 +200,16 @@ fn gather(d: vec3<f32>) -> Candidates {
     c.count = 0u;
     c.fill = 0u;
     c.open = false;
-    let f = face_of(d);
-    if (f >= params.face_count) {
-        return c;
-    }
-    let z = dot(FACE_FORWARD[f], d);
-    let n = f32(params.face_size);
-    let s = (dot(FACE_RIGHT[f], d) / z + 1.0) * 0.5 * n;
-    let t = (dot(FACE_DOWN[f], d) / z + 1.0) * 0.5 * n;
-    let last = i32(params.face_size) - 1;
-    let cx = clamp(i32(floor(s)), 0, last);
-    let cy = clamp(i32(floor(t)), 0, last);
-    // The window clamped to the face: at its border some texels come again after their first
-    // visit, which adds no candidate and keeps their order. Written out, so that the texels stay
-    // in registers.
-    let w0 = texel_ids(f, cx - 1, cy - 1);
-    let w1 = texel_ids(f, cx, cy - 1);
-    let w2 = texel_ids(f, cx + 1, cy - 1);
-    let w3 = texel_ids(f, cx - 1, cy);
-    let w4 = texel_ids(f, cx, cy);
-    let w5 = texel_ids(f, cx + 1, cy);
-    let w6 = texel_ids(f, cx - 1, cy + 1);
-    let w7 = texel_ids(f, cx, cy + 1);
-    let w8 = texel_ids(f, cx + 1, cy + 1);
+    let w = window(d);
+    let w0 = w[0];
+    let w1 = w[1];
+    let w2 = w[2];
+    let w3 = w[3];
+    let w4 = w[4];
+    let w5 = w[5];
+    let w6 = w[6];
+    let w7 = w[7];
+    let w8 = w[8];
     // The fill layer's ids first, then the edge layer's.
     add(&c, w0.xy, true);
     add(&c, w1.xy, true);
@@ -241,6 +231,54 @@ fn gather(d: vec3<f32>) -> Candidates {
     add(&c, w7.zw, false);
     add(&c, w8.zw, false);
     return c;
+}
+
+// The 3×3 visibility texels around a direction, row by row, clamped to the face: at its border
+// some texels come again after their first visit, which adds no candidate and keeps their order.
+// All empty where the direction meets no face the lens has. Written out with fixed indices, so
+// that the texels stay in registers.
+fn window(d: vec3<f32>) -> array<vec4<u32>, 9> {
+    let f = face_of(d);
+    if (f >= params.face_count) {
+        return array<vec4<u32>, 9>();
+    }
+    let z = dot(FACE_FORWARD[f], d);
+    let n = f32(params.face_size);
+    let s = (dot(FACE_RIGHT[f], d) / z + 1.0) * 0.5 * n;
+    let t = (dot(FACE_DOWN[f], d) / z + 1.0) * 0.5 * n;
+    let last = i32(params.face_size) - 1;
+    let cx = clamp(i32(floor(s)), 0, last);
+    let cy = clamp(i32(floor(t)), 0, last);
+    return array(
+        texel_ids(f, cx - 1, cy - 1),
+        texel_ids(f, cx, cy - 1),
+        texel_ids(f, cx + 1, cy - 1),
+        texel_ids(f, cx - 1, cy),
+        texel_ids(f, cx, cy),
+        texel_ids(f, cx + 1, cy),
+        texel_ids(f, cx - 1, cy + 1),
+        texel_ids(f, cx, cy + 1),
+        texel_ids(f, cx + 1, cy + 1),
+    );
+}
+
+// Whether the window's nine fill texels all show one id (or all nothing) and its edge layer is
+// empty; then the candidates `gather` gives are that id alone (none for (0, 0)), and the pixel
+// shows that one surface: about 93 % of the pixels of the default parking lot, sky included.
+struct OneId {
+    one: bool,
+    // (0, 0) where not `one`.
+    id: vec2<u32>,
+}
+
+fn one_id(d: vec3<f32>) -> OneId {
+    let w = window(d);
+    let id = w[4].xy;
+    let same = all(w[0].xy == id) && all(w[1].xy == id) && all(w[2].xy == id) && all(w[3].xy == id)
+        && all(w[5].xy == id) && all(w[6].xy == id) && all(w[7].xy == id) && all(w[8].xy == id);
+    let edges = w[0].z | w[1].z | w[2].z | w[3].z | w[4].z | w[5].z | w[6].z | w[7].z | w[8].z;
+    let one = same && edges == 0u;
+    return OneId(one, select(vec2(0u), id, one));
 }
 
 fn texel_ids(f: u32, x: i32, y: i32) -> vec4<u32> {
@@ -699,9 +737,10 @@ fn list_later(k: u32, pixel: u32) {
     }
 }
 
-fn list_slow(pixel: u32) {
-    if (append(SLOW, pixel)) {
-        atomicAdd(&slow_dispatch[0], 1u);
+// To the pass next in line: GENERAL from `cs_main`, SLOW from `cs_general`.
+fn hand_off(k: u32, pixel: u32) {
+    if (append(k, pixel)) {
+        atomicAdd(&next_dispatch[0], 1u);
     }
 }
 
@@ -714,14 +753,18 @@ fn finish(gid: vec2<u32>, c: Candidates, d: vec3<f32>, first: Intersections, hit
         list_later(FURTHER, pixel);
     }
     if (params.samples <= 1u || one_surface(c, hit)) {
-        // The texture filtered over the footprint is the pixel's colour: the jittered rays
-        // would all meet the same surface.
-        let ddx = pixel_step(gid.x, gid.y, 1u, 0u, d);
-        let ddy = pixel_step(gid.x, gid.y, 0u, 1u, d);
-        write_color(pixel, shade(d, hit, ddx, ddy, 1.0));
+        write_filtered(gid, d, hit);
     } else {
         list_later(COLOR, pixel);
     }
+}
+
+// The texture filtered over the footprint as the pixel's colour, where the jittered rays would
+// all meet the surface the centre ray meets.
+fn write_filtered(gid: vec2<u32>, d: vec3<f32>, hit: Hit) {
+    let ddx = pixel_step(gid.x, gid.y, 1u, 0u, d);
+    let ddy = pixel_step(gid.x, gid.y, 0u, 1u, d);
+    write_color(gid.y * params.width + gid.x, shade(d, hit, ddx, ddy, 1.0));
 }
 
 // The resolve runs as passes over lists of pixels, each with as little code as it can: lavapipe
@@ -729,9 +772,11 @@ fn finish(gid: vec2<u32>, c: Candidates, d: vec3<f32>, first: Intersections, hit
 // need costs every pixel unless it lives in a pass of its own (measured with `bench --bin
 // render`: the whole shader with every lane masked off took 45 % of its full time).
 //
-// The main pass: the exact hit among the candidates for the pixel-centre ray, and one filtered
-// colour sample where the pixel shows one surface. A pixel whose ray misses every fill candidate
-// goes to `cs_slow`, which walks the mesh.
+// The main pass: the pixels whose window shows one id (`one_id`), which is then the pixel's
+// only candidate. Where the ray hits it, that is the pixel's hit, and one filtered sample its
+// colour; where the ray meets no face or the window shows nothing, the sky. Every other pixel
+// goes to `cs_general`: the candidates' dedup alone, in the main pass, took 45 ms per 1280×966
+// camera.
 @compute @workgroup_size(8, 8)
 fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= params.width || gid.y >= params.height) {
@@ -745,20 +790,40 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let d = ray.xyz;
-    let c = gather(d);
-    let first = intersections(c, d);
-    if (needs_walk(c, first.missed)) {
-        list_slow(pixel);
+    let w = one_id(d);
+    let hit = intersect(w.id, d);
+    if (!w.one || (w.id.x != 0u && hit.instance == 0u)) {
+        hand_off(GENERAL, pixel);
         return;
     }
-    finish(gid.xy, c, d, first, first.hit);
+    write_pixel(pixel, hit);
+    write_filtered(gid.xy, d, hit);
 }
 
 fn pixel_xy(pixel: u32) -> vec2<u32> {
     return vec2(pixel % params.width, pixel / params.width);
 }
 
-// The main pass's pixels that need the mesh walk (rays between the fill's triangles).
+// The general resolve for the pixels `cs_main` hands off: the exact hit among the candidates
+// for the pixel-centre ray, and one filtered colour sample where the pixel shows one surface. A
+// pixel whose ray misses every fill candidate goes to `cs_slow`, which walks the mesh.
+@compute @workgroup_size(256)
+fn cs_general(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= list_length(GENERAL)) {
+        return;
+    }
+    let pixel = listed(GENERAL, gid.x);
+    let d = rays[pixel].xyz;
+    let c = gather(d);
+    let first = intersections(c, d);
+    if (needs_walk(c, first.missed)) {
+        hand_off(SLOW, pixel);
+        return;
+    }
+    finish(pixel_xy(pixel), c, d, first, first.hit);
+}
+
+// The general pass's pixels that need the mesh walk (rays between the fill's triangles).
 @compute @workgroup_size(256)
 fn cs_slow(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (gid.x >= list_length(SLOW)) {
