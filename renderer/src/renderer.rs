@@ -50,8 +50,29 @@ pub struct View<'a> {
 struct FaceUniform {
     index: u32,
     near: f32,
-    _pad: [u32; 2],
+    epoch: u32,
+    _pad: u32,
 }
+
+/// The six faces' uniforms, each at its dynamic-offset stride.
+fn face_uniforms(near: f32, epoch: u32) -> Vec<u8> {
+    let mut faces = vec![0u8; 6 * FACE_UNIFORM_STRIDE as usize];
+    for f in 0..6 {
+        let u = FaceUniform {
+            index: f as u32,
+            near,
+            epoch,
+            _pad: 0,
+        };
+        let at = f * FACE_UNIFORM_STRIDE as usize;
+        faces[at..at + size_of::<FaceUniform>()].copy_from_slice(bytemuck::bytes_of(&u));
+    }
+    faces
+}
+
+/// Views drawn between two clears of the visibility targets: the epochs 1..=MAX_EPOCH that a
+/// texel's ids carry (shared.wgsl's EPOCH_SHIFT leaves 8 bits for it).
+const MAX_EPOCH: u32 = 255;
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -62,7 +83,8 @@ struct Params {
     face_count: u32,
     samples: u32,
     near: f32,
-    _pad: [u32; 2],
+    epoch: u32,
+    _pad: u32,
     sun_direction: [f32; 4],
     sun_color: [f32; 4],
     ambient: [f32; 4],
@@ -119,6 +141,8 @@ struct Pipelines {
     visibility_pipelines: [wgpu::RenderPipeline; 3],
     /// `cs_main`, `cs_general`, `cs_slow`, `cs_further`, `cs_color`, in the order they run.
     resolve_pipelines: [wgpu::ComputePipeline; 5],
+    /// The faces' uniforms (`face_uniforms`), rewritten per view for its epoch.
+    faces: wgpu::Buffer,
     face_bind_group: wgpu::BindGroup,
     params: wgpu::Buffer,
 }
@@ -130,6 +154,9 @@ pub struct Renderer {
     targets: Option<CubeTargets>,
     outputs: Option<Outputs>,
     lenses: Vec<LensTables>,
+    /// The epoch of the last view drawn into the visibility targets (0: none since they were
+    /// cleared or made).
+    epoch: u32,
 }
 
 /// What the renderer keeps per lens: its ray table on the GPU, and the cube texels the resolve
@@ -266,6 +293,7 @@ impl Renderer {
             targets: None,
             outputs: None,
             lenses: Vec::new(),
+            epoch: 0,
         })
     }
 
@@ -428,26 +456,16 @@ impl Renderer {
             resolve_pipeline("cs_further", &[scene, resolve]),
             resolve_pipeline("cs_color", &[scene, resolve]),
         ];
-        let mut faces = vec![0u8; 6 * FACE_UNIFORM_STRIDE as usize];
-        for f in 0..6 {
-            let u = FaceUniform {
-                index: f as u32,
-                near: settings.near as f32,
-                _pad: [0; 2],
-            };
-            let at = f * FACE_UNIFORM_STRIDE as usize;
-            faces[at..at + size_of::<FaceUniform>()].copy_from_slice(bytemuck::bytes_of(&u));
-        }
-        let face_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        let faces = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("faces"),
-            contents: &faces,
-            usage: wgpu::BufferUsages::UNIFORM,
+            contents: &face_uniforms(settings.near as f32, 0),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let face_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("faces"),
             layout: &face_layout,
             entries: &bindings([wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                buffer: &face_buffer,
+                buffer: &faces,
                 offset: 0,
                 size: wgpu::BufferSize::new(size_of::<FaceUniform>() as u64),
             })]),
@@ -466,6 +484,7 @@ impl Renderer {
             transform_pipeline,
             visibility_pipelines,
             resolve_pipelines,
+            faces,
             face_bind_group,
             params,
         }
@@ -586,6 +605,12 @@ impl Renderer {
         self.ensure_targets(face_size);
         self.ensure_outputs(width as u64 * height as u64);
         let lens_index = self.lens_tables(view.lens, face_size, face_count);
+        let (epoch, clear) = self.next_epoch();
+        self.gpu.queue.write_buffer(
+            &self.pipelines.faces,
+            0,
+            &face_uniforms(self.settings.near as f32, epoch),
+        );
         let device = &self.gpu.device;
 
         let start = Instant::now();
@@ -636,7 +661,14 @@ impl Renderer {
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        // Ids of earlier epochs read as empty, so the ids need no clear but
+                        // at a new round of epochs: on lavapipe, clearing 16-byte texels took 15 ms per
+                        // 1280×966 camera (a call to memcpy per texel).
+                        load: if clear {
+                            wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+                        } else {
+                            wgpu::LoadOp::Load
+                        },
                         store: wgpu::StoreOp::Store,
                     },
                 })],
@@ -685,7 +717,8 @@ impl Renderer {
             face_count,
             samples: self.settings.color_samples,
             near: self.settings.near as f32,
-            _pad: [0; 2],
+            epoch,
+            _pad: 0,
             sun_direction: [sun.x as f32, sun.y as f32, sun.z as f32, 0.0],
             sun_color: rgb4(scene.lighting.sun_color),
             ambient: rgb4(scene.lighting.ambient),
@@ -795,10 +828,19 @@ impl Renderer {
         })
     }
 
+    /// The epoch of the view about to be drawn, and whether the targets must be cleared first:
+    /// after MAX_EPOCH views, or when they are new.
+    fn next_epoch(&mut self) -> (u32, bool) {
+        self.epoch = if self.epoch >= MAX_EPOCH { 1 } else { self.epoch + 1 };
+        (self.epoch, self.epoch == 1)
+    }
+
     fn ensure_targets(&mut self, face_size: u32) {
         if self.targets.as_ref().is_some_and(|t| t.capacity >= face_size) {
             return;
         }
+        // New targets hold no ids of this epoch's: the next view clears them (`next_epoch`).
+        self.epoch = 0;
         let device = &self.gpu.device;
         let capacity = face_size;
         // One row more than a face needs: wgpu's OpenGL backend makes every square texture

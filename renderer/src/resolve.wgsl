@@ -38,8 +38,9 @@ struct Params {
     face_count: u32,
     samples: u32,
     near: f32,
-    _pad0: u32,
-    _pad1: u32,
+    // The view's epoch: texels of others read as empty (shared.wgsl).
+    epoch: u32,
+    _pad: u32,
     sun_direction: vec4<f32>,   // camera frame, towards the sun
     sun_color: vec4<f32>,
     ambient: vec4<f32>,
@@ -281,9 +282,12 @@ fn one_id(d: vec3<f32>) -> OneId {
     return OneId(one, select(vec2(0u), id, one));
 }
 
+// Texel (x, y) of face f, clamped to it: the fill's id and the edge layer's, each empty unless
+// this view drew it.
 fn texel_ids(f: u32, x: i32, y: i32) -> vec4<u32> {
     let last = i32(params.face_size) - 1;
-    return textureLoad(visibility, vec2(clamp(x, 0, last), clamp(y, 0, last)), i32(f), 0);
+    let t = textureLoad(visibility, vec2(clamp(x, 0, last), clamp(y, 0, last)), i32(f), 0);
+    return vec4(of_epoch(t.xy, params.epoch), of_epoch(t.zw, params.epoch));
 }
 
 // One texel's id into the candidates, unless it is empty (from the fill: the window is open) or

@@ -36,3 +36,18 @@ const FACE_FORWARD = array<vec3<f32>, 6>(
 fn vertex_position(v: Vertex) -> vec3<f32> {
     return vec3(v.px, v.py, v.pz);
 }
+
+// A visibility texel's instance id (red, and blue for the edge layer) carries in its top bits the
+// epoch of the view that drew it, so that the targets need no clear between views: ids of an
+// earlier view read as empty. Instance ids stay below 2^16 (scenes' MAX_INSTANCES).
+const EPOCH_SHIFT: u32 = 24u;
+
+fn tag_epoch(instance: u32, epoch: u32) -> u32 {
+    return instance | (epoch << EPOCH_SHIFT);
+}
+
+// The (instance, triangle) id if it is of this epoch, else (0, 0): empty.
+fn of_epoch(id: vec2<u32>, epoch: u32) -> vec2<u32> {
+    let current = (id.x >> EPOCH_SHIFT) == epoch;
+    return select(vec2(0u), vec2(id.x & ((1u << EPOCH_SHIFT) - 1u), id.y), current);
+}

@@ -13,8 +13,9 @@
 struct Face {
     index: u32,
     near: f32,
-    _pad0: u32,
-    _pad1: u32,
+    // The view's epoch (shared.wgsl).
+    epoch: u32,
+    _pad: u32,
 }
 @group(1) @binding(0) var<uniform> face: Face;
 
@@ -31,7 +32,7 @@ fn corner(ii: u32, k: u32, c: u32) -> VertexOut {
     var out: VertexOut;
     // A 90° frustum with reversed, infinite depth: depth = near / z, 1 at the near plane, → 0 far away.
     out.clip = vec4(f.x, -f.y, face.near, f.z);
-    out.id = vec2(ii + 1u, k);
+    out.id = vec2(tag_epoch(ii + 1u, face.epoch), k);
     return out;
 }
 

@@ -22,6 +22,7 @@ macro_rules! every_case {
             anti_aliasing_blends_only_across_edges,
             sub_texel_poles_and_lane_marks_are_not_missed,
             filtered_texture_matches_64_supersamples,
+            a_view_shows_nothing_of_the_views_before_it,
         );
     };
 }
@@ -603,4 +604,81 @@ pub fn filtered_texture_matches_64_supersamples(backends: Backends) {
     assert!(n / 3 > 10_000, "{} pixels see only the plane", n / 3);
     assert!(filtered < 0.5 * point, "filtered {filtered}, point sample {point}");
     assert!(filtered < 5.0, "filtered {filtered} of 255 from the 64-sample mean");
+}
+
+/// The visibility targets are not cleared between views (their ids carry the view's epoch), so a
+/// view must not see an earlier view's ids where it draws nothing: a closed sphere fills every
+/// texel, then a ground plane leaves the upper half empty, view after view, past the 255 views
+/// after which the renderer clears the targets (where the sphere's ids would come back). Every
+/// ground view matches the CPU ray cast, and is the same image, colour included, as the ground
+/// drawn first by a new renderer.
+pub fn a_view_shows_nothing_of_the_views_before_it(backends: Backends) {
+    let object = |mesh: Mesh, texture: Texture, name: &str| {
+        let mut scene = Scene::empty();
+        scene.add_object(
+            mesh,
+            texture,
+            [1.0; 4],
+            SemanticClass::Road,
+            Motion::Static(Pose::IDENTITY),
+            name,
+        );
+        scene
+    };
+    let sphere = object(Mesh::uv_sphere(5.0, 48, 24, true), Texture::solid([128; 4]), "sphere");
+    // 40 m in 5 m tiles: few triangles for the CPU ray cast, none with corners far away. Textured,
+    // so that a pixel that took a stale edge id for a second surface, and so jittered colour rays
+    // instead of one filtered sample, has another colour.
+    let ground = object(
+        Mesh::plane_subdivided(40.0, 40.0, 8, 8),
+        noise_texture(3, 64, 64),
+        "ground",
+    );
+    let mut r = renderer(backends, 4);
+    let (gpu_sphere, gpu_ground) = (r.upload(&sphere).unwrap(), r.upload(&ground).unwrap());
+    let camera = Camera::new(RadialPoly::WOODSCAPE_FRONT)
+        .unwrap()
+        .resized(64, 48)
+        .unwrap();
+    let pose = pose_looking(DVec3::new(0.3, -0.2, 1.37), 0.4, 0.1, 0.0);
+    let first = {
+        let mut fresh = renderer(backends, 4);
+        let gpu = fresh.upload(&ground).unwrap();
+        render_one(&mut fresh, &gpu, &ground, &camera, pose)
+    };
+    let full = render_one(&mut r, &gpu_sphere, &sphere, &camera, pose);
+    assert!(
+        full.valid.iter().filter(|&&v| v).count() > 2000,
+        "the sphere is missing"
+    );
+    for round in 0..260 {
+        let frame = render_one(&mut r, &gpu_ground, &ground, &camera, pose);
+        let (mut sky, mut hits) = (0, 0);
+        for v in 0..frame.height {
+            for u in 0..frame.width {
+                let i = frame.index(u, v);
+                let Some(d) = world_ray(&camera, &pose, u, v) else {
+                    continue;
+                };
+                match ground.ray_cast(pose.translation, d, 0.0) {
+                    None => {
+                        assert!(!frame.valid[i], "round {round}: sky pixel ({u}, {v}) is valid");
+                        sky += 1;
+                    }
+                    Some(hit) => {
+                        assert!(frame.valid[i], "round {round}: ground pixel ({u}, {v}) is invalid");
+                        let rel = (frame.distance[i] as f64 - hit.distance).abs() / hit.distance;
+                        assert!(rel <= 1e-4, "round {round}: pixel ({u}, {v}) off by {rel:e}");
+                        hits += 1;
+                    }
+                }
+            }
+        }
+        assert!(
+            sky > 500 && hits > 500,
+            "round {round}: {sky} sky and {hits} ground pixels"
+        );
+        let same = (&frame.rgb, &frame.distance, &frame.instance) == (&first.rgb, &first.distance, &first.instance);
+        assert!(same, "round {round}: the ground view differs from a new renderer's");
+    }
 }
