@@ -12,7 +12,7 @@
 use std::ops::Range;
 use std::path::PathBuf;
 use std::sync::mpsc;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -137,8 +137,9 @@ impl GenerateReport {
 /// What a worker writes for one frame.
 struct Job {
     frame: u64,
-    frames: Arc<Vec<Frame>>,
-    previous_rgb: Vec<Vec<u8>>,
+    frames: Rendered,
+    /// The rig at t − 1, whose RGB images are this frame's previous images.
+    previous: Rendered,
     /// With `[outputs] flow`: the frames at t ± 1 and the motions.
     flow: Option<FlowJob>,
     calibrations: Vec<Calibration>,
@@ -363,15 +364,15 @@ fn render_frames(
                 rig,
                 rays,
                 (t_prev, t, t_next),
-                previous.clone(),
-                next,
+                previous.frames.clone(),
+                next.frames,
             ))
         } else {
             None
         };
         let job = Job {
             frame,
-            previous_rgb: previous.iter().map(|f| f.rgb.clone()).collect(),
+            previous,
             calibrations: CameraName::ALL.iter().map(|&c| plan.calibration(seq, c)).collect(),
             vehicle: vehicle_data(scene, seq, frame, t),
             vehicle_previous: vehicle_data(scene, seq, frame, t_prev),
@@ -387,25 +388,51 @@ fn render_frames(
 }
 
 /// A rig render of (sequence, index in it).
-type Kept = ((usize, i64), Arc<Vec<Frame>>);
+type Kept = ((usize, i64), Rendered);
+
+/// A rig render, with each camera's RGB image as PNG bytes once encoded: frame k's RGB image and
+/// frame k + 1's previous image are the same file, encoded once by whichever job needs it first.
+#[derive(Clone)]
+struct Rendered {
+    frames: Arc<Vec<Frame>>,
+    rgb_png: Arc<Vec<OnceLock<Vec<u8>>>>,
+}
+
+impl Rendered {
+    fn new(frames: Vec<Frame>) -> Rendered {
+        let rgb_png = Arc::new(frames.iter().map(|_| OnceLock::new()).collect());
+        Rendered {
+            frames: Arc::new(frames),
+            rgb_png,
+        }
+    }
+
+    fn rgb_png(&self, camera: usize, encoding: Encoding) -> &[u8] {
+        self.rgb_png[camera].get_or_init(|| {
+            let f = &self.frames[camera];
+            encoding.rgb_png(f.width, f.height, &f.rgb)
+        })
+    }
+}
 
 /// The rig of the loaded sequence rendered at index `k` of it (time `t`): kept from before, or
 /// rendered and kept. The three latest are kept (t − 1, t, t + 1 of one frame).
-fn rig_at(renderer: &mut Renderer, loaded: &Loaded, kept: &mut Vec<Kept>, k: i64, t: f64) -> Result<Arc<Vec<Frame>>> {
+fn rig_at(renderer: &mut Renderer, loaded: &Loaded, kept: &mut Vec<Kept>, k: i64, t: f64) -> Result<Rendered> {
     let (index, scene, gpu, rig) = loaded;
-    if let Some((_, frames)) = kept.iter().find(|(key, _)| *key == (*index, k)) {
-        return Ok(frames.clone());
+    if let Some((_, rendered)) = kept.iter().find(|(key, _)| *key == (*index, k)) {
+        return Ok(rendered.clone());
     }
-    let frames = Arc::new(renderer.render_rig(gpu, scene, t, rig)?);
+    let frames = renderer.render_rig(gpu, scene, t, rig)?;
     for (c, f) in rig.cameras.iter().zip(frames.iter()) {
         let what = format!("camera {} of sequence {index} at t = {t} s", c.camera);
         crate::render::refuse_blank(f, &renderer.adapter(), what)?;
     }
+    let rendered = Rendered::new(frames);
     if kept.len() == 3 {
         kept.remove(0);
     }
-    kept.push(((*index, k), frames.clone()));
-    Ok(frames)
+    kept.push(((*index, k), rendered.clone()));
+    Ok(rendered)
 }
 
 /// A sequence's scene, on the GPU, with its rig.
@@ -529,11 +556,11 @@ fn vehicle_data(scene: &Scene, seq: &SequencePlan, frame: u64, t: f64) -> Vehicl
 
 fn write_frame(layout: &Layout, encoding: Encoding, job: &Job) -> Result<()> {
     for (i, cam) in CameraName::ALL.into_iter().enumerate() {
-        let f = &job.frames[i];
+        let f = &job.frames.frames[i];
         let (w, h) = (f.width, f.height);
         let path = |kind| layout.path(kind, job.frame, cam);
-        write_atomic(&path(FileKind::Rgb), &encoding.rgb_png(w, h, &f.rgb))?;
-        write_atomic(&path(FileKind::Previous), &encoding.rgb_png(w, h, &job.previous_rgb[i]))?;
+        write_atomic(&path(FileKind::Rgb), job.frames.rgb_png(i, encoding))?;
+        write_atomic(&path(FileKind::Previous), job.previous.rgb_png(i, encoding))?;
         write_atomic(&path(FileKind::GtLabels), &encoding.gray8_png(w, h, &f.class))?;
         write_atomic(
             &path(FileKind::RgbLabels),
