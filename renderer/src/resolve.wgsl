@@ -480,20 +480,23 @@ struct Level {
 
 // Level k: each side halved k times, at least 1, stored after the levels before it (mip.rs).
 fn level(m: Material, k: u32) -> Level {
-    var offset = m.texel_offset;
-    var w = m.width;
-    var h = m.height;
+    var l = Level(m.texel_offset, i32(m.width), i32(m.height));
     for (var j = 0u; j < k; j++) {
-        offset += w * h;
-        w = max(w >> 1u, 1u);
-        h = max(h >> 1u, 1u);
+        l = next_level(l);
     }
-    return Level(offset, i32(w), i32(h));
+    return l;
 }
 
-fn texel(l: Level, x: i32, y: i32) -> vec4<f32> {
-    let xi = wrap(x, l.width);
-    let yi = wrap(y, l.height);
+fn next_level(l: Level) -> Level {
+    return Level(l.offset + u32(l.width * l.height), max(l.width >> 1u, 1), max(l.height >> 1u, 1));
+}
+
+fn select_level(a: Level, b: Level, second: bool) -> Level {
+    return Level(select(a.offset, b.offset, second), select(a.width, b.width, second), select(a.height, b.height, second));
+}
+
+// Texel (xi, yi) of a level, both within it.
+fn texel_at(l: Level, xi: i32, yi: i32) -> vec4<f32> {
     let p = texels[l.offset + u32(yi * l.width + xi)];
     return vec4(decode(p & 0xffu), decode((p >> 8u) & 0xffu), decode((p >> 16u) & 0xffu), f32(p >> 24u) / 255.0);
 }
@@ -506,10 +509,13 @@ fn sample_level(l: Level, uv: vec2<f32>) -> vec4<f32> {
     let y0 = floor(y);
     let fx = x - x0;
     let fy = y - y0;
-    let i = i32(x0);
-    let j = i32(y0);
-    let top = mix(texel(l, i, j), texel(l, i + 1, j), fx);
-    let bottom = mix(texel(l, i, j + 1), texel(l, i + 1, j + 1), fx);
+    // One wrap per axis: the next texel is the wrapped one's neighbour, or the first.
+    let i0 = wrap(i32(x0), l.width);
+    let j0 = wrap(i32(y0), l.height);
+    let i1 = select(i0 + 1, 0, i0 + 1 >= l.width);
+    let j1 = select(j0 + 1, 0, j0 + 1 >= l.height);
+    let top = mix(texel_at(l, i0, j0), texel_at(l, i1, j0), fx);
+    let bottom = mix(texel_at(l, i0, j1), texel_at(l, i1, j1), fx);
     return mix(top, bottom, fy);
 }
 
@@ -565,11 +571,14 @@ fn sample_footprint(m: Material, uv: vec2<f32>, f: Footprint) -> vec4<f32> {
     let l = clamp(f.lod, 0.0, f32(m.levels - 1u));
     let k = floor(l);
     let levels = select(2u, 1u, l == k);
+    // The two levels around `lod`, found once: `level` walks the chain from level 0.
+    let l0 = level(m, u32(k));
+    let l1 = next_level(l0);
     var c = vec4(0.0);
     var near = vec4(0.0);
     for (var q = 0u; q < u32(f.n) * levels; q++) {
         let i = f32(q / levels);
-        let s = sample_level(level(m, u32(k) + q % levels), uv + f.axis * ((i + 0.5) / f.n - 0.5));
+        let s = sample_level(select_level(l0, l1, q % levels == 1u), uv + f.axis * ((i + 0.5) / f.n - 0.5));
         if (levels == 1u) {
             c += s;
         } else if (q % 2u == 0u) {
@@ -872,9 +881,17 @@ fn cs_color(@builtin(global_invocation_id) gid: vec3<u32>) {
     var color = vec3(0.0);
     for (var k = 0u; k < params.samples; k++) {
         let dj = jittered_ray(xy.x, xy.y, params.jitter[k].xy, d);
-        var hj = nearest(candidates, dj, false);
-        if (hj.instance == 0u && candidates.count > 0u) {
-            hj = nearest(gather(dj), dj, false);
+        // The centre's candidates, then, for a ray that meets none of them, its own window's. A
+        // loop, so that lavapipe runs the search's code once per try, not once per place it
+        // appears, and a second try only where a lane needs one.
+        var c = candidates;
+        var hj = no_hit();
+        for (var attempt = 0u; attempt < 2u; attempt++) {
+            hj = nearest(c, dj, false);
+            if (hj.instance != 0u || c.count == 0u || attempt == 1u) {
+                break;
+            }
+            c = gather(dj);
         }
         color += shade(dj, hj, ddx, ddy, scale);
     }
