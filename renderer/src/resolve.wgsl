@@ -45,10 +45,12 @@ struct Params {
     sun_color: vec4<f32>,
     ambient: vec4<f32>,
     sky_color: vec4<f32>,
-    jitter: array<vec4<f32>, 16>,
+    jitter: array<vec4<f32>, MAX_SAMPLES>,
     srgb_to_linear: array<vec4<f32>, 64>,
 }
 @group(1) @binding(0) var<uniform> params: Params;
+// Colour rays per pixel at most (renderer.rs's MAX_SAMPLES).
+const MAX_SAMPLES: u32 = 16u;
 @group(1) @binding(1) var<storage, read> rays: array<vec4<f32>>;
 @group(1) @binding(2) var visibility: texture_2d_array<u32>;
 // Per pixel: distance (f32 bits), label (class | instance << 8 | valid << 24), colour (RGBA8).
@@ -878,22 +880,31 @@ fn cs_color(@builtin(global_invocation_id) gid: vec3<u32>) {
     let ddx = pixel_step(xy.x, xy.y, 1u, 0u, d);
     let ddy = pixel_step(xy.x, xy.y, 0u, 1u, d);
     let scale = inverseSqrt(f32(params.samples));
-    var color = vec3(0.0);
+    // Each ray among the centre's candidates first. A ray that meets none of them searches its
+    // own window's after the loop, in a loop over just those rays: inside the first loop, that
+    // second search ran, masked, for every ray of every lane (a third of the instructions of a
+    // whole 640×483 render, counted with cachegrind).
+    var colors: array<vec3<f32>, MAX_SAMPLES>;
+    var missed = 0u;
     for (var k = 0u; k < params.samples; k++) {
         let dj = jittered_ray(xy.x, xy.y, params.jitter[k].xy, d);
-        // The centre's candidates, then, for a ray that meets none of them, its own window's. A
-        // loop, so that lavapipe runs the search's code once per try, not once per place it
-        // appears, and a second try only where a lane needs one.
-        var c = candidates;
-        var hj = no_hit();
-        for (var attempt = 0u; attempt < 2u; attempt++) {
-            hj = nearest(c, dj, false);
-            if (hj.instance != 0u || c.count == 0u || attempt == 1u) {
-                break;
-            }
-            c = gather(dj);
+        let hj = nearest(candidates, dj, false);
+        if (hj.instance == 0u && candidates.count > 0u) {
+            missed |= 1u << k;
         }
-        color += shade(dj, hj, ddx, ddy, scale);
+        colors[k] = shade(dj, hj, ddx, ddy, scale);
+    }
+    var left = missed;
+    while (left != 0u) {
+        let k = firstTrailingBit(left);
+        left &= left - 1u;
+        let dj = jittered_ray(xy.x, xy.y, params.jitter[k].xy, d);
+        colors[k] = shade(dj, nearest(gather(dj), dj, false), ddx, ddy, scale);
+    }
+    // Summed in the rays' order.
+    var color = vec3(0.0);
+    for (var k = 0u; k < params.samples; k++) {
+        color += colors[k];
     }
     write_color(pixel, color / f32(params.samples));
 }
