@@ -267,7 +267,7 @@ fn window(d: vec3<f32>) -> array<vec4<u32>, 9> {
 
 // Whether the window's nine fill texels all show one id (or all nothing) and its edge layer is
 // empty; then the candidates `gather` gives are that id alone (none for (0, 0)), and the pixel
-// shows that one surface: about 93 % of the pixels of the default parking lot, sky included.
+// shows that one surface: 94–96 % of the pixels of the default parking lot, sky included.
 struct OneId {
     one: bool,
     // (0, 0) where not `one`.
