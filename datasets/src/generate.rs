@@ -392,7 +392,7 @@ type Kept = ((usize, i64), Rendered);
 
 /// A rig render, with each camera's RGB image as PNG bytes once encoded: frame k's RGB image and
 /// frame k + 1's previous image are the same file, encoded once by whichever job needs it first.
-#[derive(Clone)]
+#[derive(Clone, Debug)]
 struct Rendered {
     frames: Arc<Vec<Frame>>,
     rgb_png: Arc<Vec<OnceLock<Vec<u8>>>>,

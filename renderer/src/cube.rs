@@ -75,7 +75,7 @@ const WINDOW_MARGIN: f64 = 2.0;
 const BORDER_REACH: f64 = 64.0;
 
 /// For each face, the texels that the resolve can read for a lens, or None where it reads none:
-/// the 3×3 window (resolve.wgsl, `gather`) around every direction it looks up, which is each
+/// the 3×3 window (resolve.wgsl, `window`) around every direction it looks up, which is each
 /// pixel's ray and each jittered colour ray (`jittered_ray`: the first `jitter.len()` offsets).
 /// The visibility pass draws only these, through the scissor: no texel outside them is ever read,
 /// and a texel's id does not depend on the scissor, so the output is the same for a part of the

@@ -447,7 +447,7 @@ impl Renderer {
                 cache: None,
             })
         };
-        // The main pass, then the passes over the pixels it lists (resolve.wgsl).
+        // The main pass, then the passes over the pixels listed before them (resolve.wgsl).
         let (scene, resolve, dispatch) = (Some(&scene_layout), Some(&resolve_layout), Some(&dispatch_layout));
         let resolve_pipelines = [
             resolve_pipeline("cs_main", &[scene, resolve, None, dispatch]),
@@ -649,11 +649,14 @@ impl Renderer {
             pass.dispatch_workgroups(groups.min(65535), groups.div_ceil(65535), 1);
         }
         let windows = self.lenses[lens_index].windows;
-        for f in 0..face_count {
-            // A face the lens reads nothing of is not drawn (nor read).
-            let Some(window) = windows[f as usize] else {
+        for f in 0..FACES {
+            // A face the lens reads nothing of is not drawn (nor read). When the epochs start
+            // again every face is cleared, drawn or not: a face this lens skips may hold ids of
+            // the new round's epochs from the last round, for a later lens that reads it.
+            let window = if f < face_count { windows[f as usize] } else { None };
+            if window.is_none() && !clear {
                 continue;
-            };
+            }
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("visibility"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -684,6 +687,9 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
+            let Some(window) = window else {
+                continue;
+            };
             pass.set_viewport(0.0, 0.0, face_size as f32, face_size as f32, 0.0, 1.0);
             pass.set_scissor_rect(window.x, window.y, window.width, window.height);
             pass.set_bind_group(0, &scene_group, &[]);

@@ -327,8 +327,8 @@ fn small(instance: u32) -> bool {
 
 // Whether `nearest(c, d, true)` could find more than `hit`: a candidate it would search further
 // (`missed`: the candidates the ray misses, from `intersections`). True for about 1.3 % of the
-// pixels of the default parking lot, which are listed for `cs_further`, so that the main pass's
-// own code stays the lean search.
+// pixels of the default parking lot, which are listed for `cs_further`, so that the general
+// pass's own code stays the lean search.
 fn needs_further(c: Candidates, missed: u32, hit: Hit) -> bool {
     for (var k = 0u; k < c.count; k++) {
         if (searched_further(c, k, hit.instance) && (missed & (1u << k)) != 0u) {

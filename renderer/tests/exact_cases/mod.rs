@@ -607,11 +607,13 @@ pub fn filtered_texture_matches_64_supersamples(backends: Backends) {
 }
 
 /// The visibility targets are not cleared between views (their ids carry the view's epoch), so a
-/// view must not see an earlier view's ids where it draws nothing: a closed sphere fills every
-/// texel, then a ground plane leaves the upper half empty, view after view, past the 255 views
-/// after which the renderer clears the targets (where the sphere's ids would come back). Every
-/// ground view matches the CPU ray cast, and is the same image, colour included, as the ground
-/// drawn first by a new renderer.
+/// view must not see an earlier view's ids where it draws nothing. A closed sphere seen through a
+/// wide lens fills every texel of five faces. Then a ground plane, which leaves the upper half
+/// empty, is seen through a narrow lens, which draws only the front face, for 254 views: the
+/// next view has the sphere's epoch again, after a new round of epochs began, which clears the
+/// targets. Last, the ground through the wide lens, which reads the side faces that the narrow
+/// lens never drew. Every ground view matches the CPU ray cast, and is the same image, colour
+/// included, as the ground drawn first by a new renderer.
 pub fn a_view_shows_nothing_of_the_views_before_it(backends: Backends) {
     let object = |mesh: Mesh, texture: Texture, name: &str| {
         let mut scene = Scene::empty();
@@ -634,51 +636,77 @@ pub fn a_view_shows_nothing_of_the_views_before_it(backends: Backends) {
         noise_texture(3, 64, 64),
         "ground",
     );
-    let mut r = renderer(backends, 4);
-    let (gpu_sphere, gpu_ground) = (r.upload(&sphere).unwrap(), r.upload(&ground).unwrap());
-    let camera = Camera::new(RadialPoly::WOODSCAPE_FRONT)
+    let wide = Camera::new(RadialPoly::WOODSCAPE_FRONT)
         .unwrap()
         .resized(64, 48)
         .unwrap();
+    // About 22° across: only the front face.
+    let narrow = Camera::new(Pinhole {
+        fx: 160.0,
+        fy: 160.0,
+        cx: 31.5,
+        cy: 23.5,
+        width: 64,
+        height: 48,
+    })
+    .unwrap();
     let pose = pose_looking(DVec3::new(0.3, -0.2, 1.37), 0.4, 0.1, 0.0);
-    let first = {
+    let first = |camera: &Camera| {
         let mut fresh = renderer(backends, 4);
         let gpu = fresh.upload(&ground).unwrap();
-        render_one(&mut fresh, &gpu, &ground, &camera, pose)
+        render_one(&mut fresh, &gpu, &ground, camera, pose)
     };
-    let full = render_one(&mut r, &gpu_sphere, &sphere, &camera, pose);
+    let (first_wide, first_narrow) = (first(&wide), first(&narrow));
+    let mut r = renderer(backends, 4);
+    let (gpu_sphere, gpu_ground) = (r.upload(&sphere).unwrap(), r.upload(&ground).unwrap());
+    // The narrow lens has the larger faces: drawn first, so that the targets are not made anew
+    // (and so cleared) later on.
+    render_one(&mut r, &gpu_ground, &ground, &narrow, pose);
+    let full = render_one(&mut r, &gpu_sphere, &sphere, &wide, pose);
     assert!(
         full.valid.iter().filter(|&&v| v).count() > 2000,
         "the sphere is missing"
     );
-    for round in 0..260 {
-        let frame = render_one(&mut r, &gpu_ground, &ground, &camera, pose);
-        let (mut sky, mut hits) = (0, 0);
-        for v in 0..frame.height {
-            for u in 0..frame.width {
-                let i = frame.index(u, v);
-                let Some(d) = world_ray(&camera, &pose, u, v) else {
-                    continue;
-                };
-                match ground.ray_cast(pose.translation, d, 0.0) {
-                    None => {
-                        assert!(!frame.valid[i], "round {round}: sky pixel ({u}, {v}) is valid");
-                        sky += 1;
-                    }
-                    Some(hit) => {
-                        assert!(frame.valid[i], "round {round}: ground pixel ({u}, {v}) is invalid");
-                        let rel = (frame.distance[i] as f64 - hit.distance).abs() / hit.distance;
-                        assert!(rel <= 1e-4, "round {round}: pixel ({u}, {v}) off by {rel:e}");
-                        hits += 1;
-                    }
+    for round in 0..254 {
+        let frame = render_one(&mut r, &gpu_ground, &ground, &narrow, pose);
+        check_ground_view(
+            &frame,
+            &first_narrow,
+            &ground,
+            &narrow,
+            &pose,
+            &format!("narrow view {round}"),
+        );
+    }
+    let frame = render_one(&mut r, &gpu_ground, &ground, &wide, pose);
+    check_ground_view(&frame, &first_wide, &ground, &wide, &pose, "the last, wide view");
+}
+
+/// A view of the ground plane against the CPU ray cast, and against the same view drawn first
+/// by a new renderer.
+fn check_ground_view(frame: &Frame, first: &Frame, ground: &Scene, camera: &Camera, pose: &Pose, what: &str) {
+    let (mut sky, mut hits) = (0, 0);
+    for v in 0..frame.height {
+        for u in 0..frame.width {
+            let i = frame.index(u, v);
+            let Some(d) = world_ray(camera, pose, u, v) else {
+                continue;
+            };
+            match ground.ray_cast(pose.translation, d, 0.0) {
+                None => {
+                    assert!(!frame.valid[i], "{what}: sky pixel ({u}, {v}) is valid");
+                    sky += 1;
+                }
+                Some(hit) => {
+                    assert!(frame.valid[i], "{what}: ground pixel ({u}, {v}) is invalid");
+                    let rel = (frame.distance[i] as f64 - hit.distance).abs() / hit.distance;
+                    assert!(rel <= 1e-4, "{what}: pixel ({u}, {v}) off by {rel:e}");
+                    hits += 1;
                 }
             }
         }
-        assert!(
-            sky > 500 && hits > 500,
-            "round {round}: {sky} sky and {hits} ground pixels"
-        );
-        let same = (&frame.rgb, &frame.distance, &frame.instance) == (&first.rgb, &first.distance, &first.instance);
-        assert!(same, "round {round}: the ground view differs from a new renderer's");
     }
+    assert!(sky > 300 && hits > 300, "{what}: {sky} sky and {hits} ground pixels");
+    let same = (&frame.rgb, &frame.distance, &frame.instance) == (&first.rgb, &first.distance, &first.instance);
+    assert!(same, "{what} differs from a new renderer's");
 }
