@@ -15,6 +15,11 @@
 3. Compares per pixel: distance (median and p99 relative difference over pixels valid in both),
    object identity (% of pixels valid in either whose instance ids differ), and where each
    Cycles hit projects back through the exact lens (pixels), and the time ratio Cycles / svdist.
+4. Colour (`--rgb-samples`, default 256; 0 skips it): every material becomes an emission of
+   svdist's own shading (base colour × texture × (ambient + sun·N·L), the sky behind), so that
+   Cycles with the exact camera, a one-pixel box filter and many samples gives the pixel-area
+   mean of the same image: the reference for svdist's anti-aliasing and texture filtering. PSNR
+   of svdist's RGB against it, over all pixels, over pixels on an id edge and over the rest.
 
 Writes bench/results/blender.json and prints a table.
 """
@@ -47,6 +52,7 @@ def parse_args():
     p.add_argument("--work", default="bench/results/blender", help="folder for the images")
     p.add_argument("--out", default="bench/results/blender.json")
     p.add_argument("--skip-svdist", action="store_true", help="reuse the svdist outputs already in --work")
+    p.add_argument("--rgb-samples", type=int, default=256, help="Cycles samples of the colour reference (0: none)")
     return p.parse_args()
 
 
@@ -424,6 +430,90 @@ def compare(view, work, ch, lens, m_cam, names):
     }, (d_cy, id_cy, ok_cy)
 
 
+def matched_shading(extras):
+    """Every material as an emission of svdist's shading: base colour × texture × (ambient +
+    sun_color · max(N·L, 0)), N the shading normal (Cycles turns it towards the ray, as svdist
+    does), L towards the sun. No light then reaches a surface from anywhere else, so a camera
+    ray's value is that surface's colour, or the sky's."""
+    import bpy
+
+    sun = SVDIST_TO_BLENDER @ np.array(list(extras["sun_direction"]), dtype=np.float64)
+    sun /= np.linalg.norm(sun)
+    for mat in bpy.data.materials:
+        if not mat.use_nodes:
+            continue
+        nt = mat.node_tree
+        bsdf = next((n for n in nt.nodes if n.type == "BSDF_PRINCIPLED"), None)
+        out = next((n for n in nt.nodes if n.type == "OUTPUT_MATERIAL"), None)
+        if bsdf is None or out is None:
+            raise SystemExit(f"material {mat.name}: no Principled BSDF and output to replace")
+        geo = nt.nodes.new("ShaderNodeNewGeometry")
+        ndotl = nt.nodes.new("ShaderNodeVectorMath")
+        ndotl.operation = "DOT_PRODUCT"
+        nt.links.new(geo.outputs["Normal"], ndotl.inputs[0])
+        ndotl.inputs[1].default_value = tuple(sun)
+        lit = nt.nodes.new("ShaderNodeMath")
+        lit.operation = "MAXIMUM"
+        nt.links.new(ndotl.outputs["Value"], lit.inputs[0])
+        lit.inputs[1].default_value = 0.0
+        sun_part = nt.nodes.new("ShaderNodeVectorMath")
+        sun_part.operation = "SCALE"
+        sun_part.inputs[0].default_value = tuple(extras["sun_color"])
+        nt.links.new(lit.outputs["Value"], sun_part.inputs["Scale"])
+        light = nt.nodes.new("ShaderNodeVectorMath")
+        light.operation = "ADD"
+        nt.links.new(sun_part.outputs["Vector"], light.inputs[0])
+        light.inputs[1].default_value = tuple(extras["ambient"])
+        albedo = nt.nodes.new("ShaderNodeVectorMath")
+        albedo.operation = "MULTIPLY"
+        base = bsdf.inputs["Base Color"]
+        if base.is_linked:
+            nt.links.new(base.links[0].from_socket, albedo.inputs[0])
+        else:
+            albedo.inputs[0].default_value = tuple(base.default_value[:3])
+        nt.links.new(light.outputs["Vector"], albedo.inputs[1])
+        emission = nt.nodes.new("ShaderNodeEmission")
+        emission.inputs["Strength"].default_value = 1.0
+        nt.links.new(albedo.outputs["Vector"], emission.inputs["Color"])
+        nt.links.new(emission.outputs["Emission"], out.inputs["Surface"])
+
+
+def srgb8(linear):
+    """Linear light to 8-bit sRGB, as svdist's resolve writes it."""
+    x = np.clip(linear, 0.0, 1.0)
+    s = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+    return np.rint(255 * s)
+
+
+def psnr(a, b):
+    mse = float(np.mean((a - b) ** 2)) if a.size else 0.0
+    return math.inf if mse == 0 else 10 * math.log10(255**2 / mse)
+
+
+def compare_rgb(work, ch, lens):
+    """svdist's RGB against Cycles' colour reference: PSNR over all pixels, over pixels whose 3×3
+    neighbourhood in svdist's id map holds another id (edges), and over the others."""
+    from PIL import Image
+
+    w, h = lens.w, lens.h
+    sv = np.asarray(Image.open(work / "rgb.png").convert("RGB"), dtype=np.float64)
+    cy = srgb8(np.stack([find(ch, f"Combined.{c}") for c in "RGB"], axis=-1).astype(np.float64))
+    ids = np.fromfile(work / "instance.u16", dtype="<u2").reshape(h, w)
+    pad = np.pad(ids, 1, mode="edge")
+    edge = np.zeros((h, w), dtype=bool)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            edge |= pad[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w] != ids
+    Image.fromarray(cy.astype(np.uint8)).save(work / "cycles_osl_rgb.png")
+    return {
+        "psnr_db": psnr(sv, cy),
+        "psnr_edges_db": psnr(sv[edge], cy[edge]),
+        "psnr_interior_db": psnr(sv[~edge], cy[~edge]),
+        "edge_pixels": int(edge.sum()),
+        "mean_abs": float(np.abs(sv - cy).mean()),
+    }
+
+
 def save_previews(work, kind, d_cy, id_cy, ok_cy):
     """Cycles' distance and ids as raw arrays, like render_view's."""
     np.where(ok_cy, d_cy, 0).astype("<f4").tofile(work / f"cycles_{kind}_distance.f32")
@@ -497,6 +587,26 @@ def main():
                 flush=True,
             )
 
+    colour = None
+    if args.rgb_samples > 0:
+        world_node = bpy.data.objects.get("svdist_world")
+        matched_shading(dict(world_node.items()) if world_node else {})
+        set_camera(cam_data, "osl", lens, view, work)
+        scene.cycles.samples = args.rgb_samples
+        scene.cycles.filter_width = 1.0
+        scene.render.filepath = str(work / "cycles_osl_rgb.exr")
+        t0 = time.perf_counter()
+        bpy.ops.render.render(write_still=True)
+        colour = compare_rgb(work, read_exr(work / "cycles_osl_rgb.exr"), lens)
+        colour.update({"cycles_samples": args.rgb_samples, "cycles_ms": 1e3 * (time.perf_counter() - t0)})
+        colour["svdist_color_samples"] = view["timings"][0]["color_samples"]
+        print(
+            f"colour against Cycles' {args.rgb_samples}-sample reference: PSNR {colour['psnr_db']:.2f} dB "
+            f"(id edges {colour['psnr_edges_db']:.2f} dB over {colour['edge_pixels']} pixels, "
+            f"elsewhere {colour['psnr_interior_db']:.2f} dB), mean |difference| {colour['mean_abs']:.2f} of 255",
+            flush=True,
+        )
+
     report = {
         "benchmark": "blender-cycles",
         "date": time.strftime("%Y-%m-%d"),
@@ -517,6 +627,7 @@ def main():
         },
         "import_glb_s": import_s,
         "results": rows,
+        "colour": colour,
     }
     out = ROOT / args.out
     out.parent.mkdir(parents=True, exist_ok=True)
