@@ -19,6 +19,7 @@ pub mod model;
 pub mod pac;
 pub mod pose;
 pub mod projection;
+pub mod runtime;
 pub mod san;
 pub mod self_supervised;
 pub mod training;

@@ -26,6 +26,7 @@ use crate::checkpoint::{
 use crate::data::{Item, batch, check_size};
 use crate::error::TrainError;
 use crate::model::{DistanceNet, ModelConfig, SIZE_MULTIPLE};
+use crate::runtime;
 use crate::self_supervised::{Mode, SelfSupervisedConfig, StepContext, Trainable, step_loss};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -554,6 +555,7 @@ pub fn train_from(
     open: impl FnOnce(&TrainConfig) -> Result<Box<dyn SampleSource>, TrainError>,
     bars: &MultiProgress,
 ) -> Result<TrainSummary, TrainError> {
+    runtime::retain_freed_memory();
     let paths = RunPaths::new(run);
     let (config, checkpoint) = if resume && paths.latest().exists() {
         let (_, stored) = run_config(run)?;
@@ -696,15 +698,19 @@ pub fn train_from(
                 seed: config.seed,
                 step,
             };
-            let step_loss = step_loss(&model, &picked, b, &context, &device)?;
-            let loss = step_loss.total;
-            let value = scalar(loss.clone())?;
-            if !value.is_finite() {
-                return Err(TrainError::Data(format!("the loss became {value} at step {step}")));
-            }
+            let lr = config.learning_rate_at(step);
+            let current = model;
+            let (trained, step_loss, value) = runtime::on_workers(|| -> Result<_, TrainError> {
+                let step_loss = step_loss(&current, &picked, b, &context, &device)?;
+                let value = scalar(step_loss.total.clone())?;
+                if !value.is_finite() {
+                    return Err(TrainError::Data(format!("the loss became {value} at step {step}")));
+                }
+                let grads = GradientsParams::from_grads(step_loss.total.backward(), &current);
+                Ok((optimizer.step(lr, current, grads), step_loss, value))
+            })?;
+            model = trained;
             final_loss = value;
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optimizer.step(config.learning_rate_at(step), model, grads);
             let done = step + 1;
             if done % config.log_every == 0 || done == config.steps {
                 let elapsed = window.elapsed().as_secs_f64();

@@ -23,6 +23,7 @@ use svdist_trainer::camera_input::{CT_CHANNELS, CameraTensors, camera_channels};
 use svdist_trainer::data::{Item, Source, batch};
 use svdist_trainer::losses::supervised::log_l1;
 use svdist_trainer::model::{DistanceNet, ModelConfig};
+use svdist_trainer::runtime;
 use svdist_trainer::self_supervised::{Mode, PoseSource, SelfSupervisedConfig, StepContext, Trainable, step_loss};
 
 #[derive(Parser)]
@@ -105,8 +106,18 @@ fn cpu_ms() -> f64 {
 }
 
 /// One timed training step of `module`: forward (`loss`, read back as the training loop does),
-/// backward (`loss.backward()` and `GradientsParams::from_grads`), the Adam step.
+/// backward (`loss.backward()` and `GradientsParams::from_grads`), the Adam step; on rayon's
+/// workers, as `training::train` runs its steps.
 fn timed_step<M: burn::module::Module>(
+    device: &Device,
+    optimizer: &mut ModuleOptimizer,
+    module: M,
+    loss: impl FnOnce(&M) -> Result<Tensor<1>> + Send,
+) -> Result<(M, Step)> {
+    runtime::on_workers(|| timed_step_here(device, optimizer, module, loss))
+}
+
+fn timed_step_here<M: burn::module::Module>(
     device: &Device,
     optimizer: &mut ModuleOptimizer,
     module: M,
@@ -328,6 +339,10 @@ impl Bench {
     /// requires grad (as view synthesis's grid does, through the predicted distance); the image
     /// does not (it is data). Returns (wall ms, CPU ms).
     fn grid_sample(&self) -> Result<(f64, f64)> {
+        runtime::on_workers(|| self.grid_sample_here())
+    }
+
+    fn grid_sample_here(&self) -> Result<(f64, f64)> {
         let options = GridSampleOptions::new(InterpolateMode::Bilinear)
             .with_padding_mode(GridSamplePaddingMode::Zeros)
             .with_align_corners(false);
@@ -377,6 +392,7 @@ fn serve(bench: &mut Bench, header: serde_json::Value) -> Result<()> {
 
 fn main() -> Result<()> {
     let args = Args::parse();
+    runtime::retain_freed_memory();
     let (w, h) = args.size.split_once('x').context("--size must be WxH")?;
     let size: (usize, usize) = (w.parse()?, h.parse()?);
     let device = args.device.device().autodiff();
