@@ -474,8 +474,10 @@ fn ground_truth_digest(root: &std::path::Path) -> u64 {
 /// lavapipe rendered it before the adaptive colour sampling, texture filtering and faster
 /// encodings (commit 2cd4286): colour and file encodings may change, the ground truth may not.
 /// Another adapter's floating point may differ in the last bit, so the digest is checked on
-/// lavapipe (llvmpipe), the adapter of CPU machines and CI. `SVDIST_DIGEST_OF=DIR` prints the
-/// digest of another dataset, to record a new one on purpose.
+/// lavapipe (llvmpipe through Vulkan), the adapter of CPU machines and CI; llvmpipe through
+/// OpenGL, which a machine without a Vulkan driver gets, gives another digest
+/// (0x7b3c_d609_96fb_3003 with Mesa 22.3.6), and is not compared. `SVDIST_DIGEST_OF=DIR` prints
+/// the digest of another dataset, to record a new one on purpose.
 #[test]
 fn ground_truth_is_what_it_was() {
     const TINY_LAVAPIPE: u64 = 0x7cb9_612b_97e4_fbc1;
@@ -488,7 +490,7 @@ fn ground_truth_is_what_it_was() {
     let root = tiny();
     let digest = ground_truth_digest(root);
     let renderer = svdist_renderer::Renderer::new(Default::default()).unwrap().adapter();
-    if !renderer.contains("llvmpipe") {
+    if !(renderer.contains("llvmpipe") && renderer.contains("Vulkan")) {
         eprintln!("adapter {renderer}: the recorded digest is lavapipe's, not compared (this one: {digest:#018x})");
         return;
     }
