@@ -107,6 +107,10 @@ fn convolutions_and_their_gradients_match_the_oracle() {
         case([4, 1, 6, 7], [1, 1, 3, 3], [1, 1], [1, 1], [1, 1]),
         case([2, 3, 9, 11], [2, 3, 2, 2], [3, 4], [1, 1], [1, 1]),
         case([1, 2, 2, 3], [3, 2, 5, 5], [1, 1], [3, 3], [1, 1]),
+        // Taps that lie wholly past the input row (dilation and padding wider than it).
+        case([1, 1, 1, 1], [1, 1, 3, 3], [1, 1], [2, 2], [2, 2]),
+        case([2, 2, 2, 2], [3, 2, 7, 7], [1, 1], [3, 3], [1, 1]),
+        case([1, 1, 4, 1], [2, 1, 1, 1], [1, 3], [0, 1], [1, 1]),
         // Large enough that the output rows go through im2col in several chunks.
         case([1, 8, 64, 300], [2, 8, 3, 3], [1, 1], [1, 1], [1, 1]),
         case([1, 8, 129, 300], [2, 8, 3, 3], [2, 2], [1, 1], [1, 1]),

@@ -96,7 +96,8 @@ fn oracle(case: &Case, padding: GridSamplePaddingMode, align_corners: bool) -> [
 
 fn random_case(rng: &mut ChaCha8Rng) -> Case {
     let dims = [2, 3, 7, 9];
-    let out = [5, 6];
+    // 135 locations per item: the f32 zeros-padding kernel's blocks of 64, the last one partial.
+    let out = [9, 15];
     let image = (0..dims.iter().product::<usize>())
         .map(|_| uniform(rng, -1.0, 1.0))
         .collect();
@@ -187,6 +188,31 @@ fn bilinear_sampling_and_its_gradients_match_the_oracle() {
             assert!(e < 1e-6, "{label}: the plain backend's output off by {e}");
         }
     }
+}
+
+/// Zeros padding reads nothing outside the image: a NaN texel there does not reach a location
+/// whose corners outside the image would read it, and a coordinate far outside samples 0 with a
+/// gradient of 0 (PyTorch's kernel skips outside corners the same way).
+#[test]
+fn zeros_padding_reads_nothing_outside_the_image() {
+    let device = Device::flex().autodiff();
+    let options = GridSampleOptions::new(InterpolateMode::Bilinear)
+        .with_padding_mode(GridSamplePaddingMode::Zeros)
+        .with_align_corners(false);
+    let image = Tensor::<4>::from_data(TensorData::new(vec![f32::NAN, 1.0, 2.0, 3.0], [1, 1, 2, 2]), &device);
+    // (1, 1) is pixel (1.5, 1.5): of its corners only texel (1, 1) = 3 is inside, weight 1/4.
+    // 1e30 is far past the right edge; −1e30 far above the top.
+    let grid = Tensor::<4>::from_data(
+        TensorData::new(vec![1.0f32, 1.0, 1e30, 0.0, 0.0, -1e30], [1, 1, 3, 2]),
+        &device,
+    )
+    .require_grad();
+    let out = image.grid_sample_2d(grid.clone(), options);
+    let grads = out.clone().sum().backward();
+    let got = values(out);
+    assert_eq!(got, vec![0.75, 0.0, 0.0], "{got:?}");
+    let d = values(grid.grad(&grads).unwrap());
+    assert_eq!(&d[2..], &[0.0; 4], "{d:?}");
 }
 
 /// The loss of each of fifty self-supervised steps (the WoodScape fixture, the pose network, the
