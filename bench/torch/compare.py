@@ -112,8 +112,9 @@ def main():
         out = {"framework": framework, "params": params}
         for key in ("step_ms", "forward_ms", "backward_ms", "optimizer_ms", "cpu_ms"):
             out[key] = med(s, key)
-        out["grid_sample_ms"] = med(g, "grid_sample_ms")
-        out["grid_sample_cpu_ms"] = med(g, "cpu_ms")
+        # --grid-iters 0 measures no grid sampling: the keys are then None, not a crash.
+        out["grid_sample_ms"] = med(g, "grid_sample_ms") if g else None
+        out["grid_sample_cpu_ms"] = med(g, "cpu_ms") if g else None
         out["step_ms_all"] = [r["step_ms"] for r in s]
         out["loss_first_last"] = [s[0]["loss"], s[-1]["loss"]]
         if runs[name].get("ssl"):
@@ -152,8 +153,8 @@ def main():
         "forward_ratio": b["forward_ms"] / t["forward_ms"],
         "backward_ratio": b["backward_ms"] / t["backward_ms"],
         "optimizer_ratio": b["optimizer_ms"] / t["optimizer_ms"],
-        "grid_sample_ratio_burn_over_torch": b["grid_sample_ms"] / t["grid_sample_ms"],
-        "grid_sample_cpu_ratio": b["grid_sample_cpu_ms"] / t["grid_sample_cpu_ms"],
+        "grid_sample_ratio_burn_over_torch": b["grid_sample_ms"] / t["grid_sample_ms"] if b["grid_sample_ms"] else None,
+        "grid_sample_cpu_ratio": b["grid_sample_cpu_ms"] / t["grid_sample_cpu_ms"] if b["grid_sample_ms"] else None,
         "ssl_step_ratio_burn_over_torch": b["ssl_step_ms"] / t["ssl_step_ms"] if "ssl_step_ms" in b else None,
         "ssl_step_ratio_paired_median": statistics.median(
             x["step_ms"] / y["step_ms"] for x, y in zip(runs["burn"].get("ssl", []), runs["torch"].get("ssl", []))
@@ -172,7 +173,8 @@ def main():
         x = report[name]
         print(f"{name:5s} {x['framework']}: params {x['params']}, step {x['step_ms']:.0f} ms "
               f"(forward {x['forward_ms']:.0f}, backward {x['backward_ms']:.0f}, optimizer {x['optimizer_ms']:.1f}; "
-              f"CPU {x['cpu_ms']:.0f} ms), grid sample fwd+bwd {x['grid_sample_ms']:.1f} ms"
+              f"CPU {x['cpu_ms']:.0f} ms)"
+              + (f", grid sample fwd+bwd {x['grid_sample_ms']:.1f} ms" if x["grid_sample_ms"] else "")
               + (f", self-supervised step {x['ssl_step_ms']:.0f} ms (forward {x['ssl_forward_ms']:.0f}, "
                  f"backward {x['ssl_backward_ms']:.0f})" if "ssl_step_ms" in x else ""))
     print(f"wrote {out.relative_to(ROOT)}")
