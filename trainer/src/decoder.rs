@@ -10,6 +10,7 @@ use burn::tensor::activation::relu;
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 
+use crate::camera_conv::conv_joined;
 use crate::camera_input::{CT_CHANNELS, CameraTensors};
 use crate::encoder::{Features, widths};
 use crate::pac::PacConv2d;
@@ -53,12 +54,12 @@ impl UpBlock {
     fn forward(&self, x: Tensor<4>, skip: Tensor<4>, ct: Tensor<4>, guide: Option<Tensor<4>>) -> Tensor<4> {
         let [_, _, h, w] = skip.dims();
         let x = relu(self.up.forward(upsample(x, h, w, InterpolateMode::Nearest)));
-        let joined = Tensor::cat(vec![x, skip, ct], 1);
+        let features = Tensor::cat(vec![x, skip], 1);
         relu(match (&self.fuse, guide) {
-            (Fuse::Pac(pac), Some(f)) => pac.forward(joined, f),
+            (Fuse::Pac(pac), Some(f)) => pac.forward(Tensor::cat(vec![features, ct], 1), f),
             // A guided block run without its guide would silently be another network.
             (Fuse::Pac(_), None) => panic!("a semantically guided decoder needs the semantic features"),
-            (Fuse::Conv(conv), _) => conv.forward(joined),
+            (Fuse::Conv(conv), _) => conv_joined(conv, features, ct),
         })
     }
 }

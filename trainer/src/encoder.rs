@@ -1,13 +1,15 @@
 //! The shared encoders: a ResNet-style one and SAN's patchwise self-attention one
 //! ([`crate::san`]), both with C_t concatenated into the input of the stem and of every stage
 //! (SVDistNet, "Camera Geometry Tensor C_t"). Both return the same five feature maps, so the
-//! decoders do not know which one they are fed by.
+//! decoders do not know which one they are fed by. The ResNet joins C_t through
+//! [`crate::camera_conv::conv_joined`], which computes the same layer without the copy.
 
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
+use crate::camera_conv::conv_joined;
 use crate::camera_input::{CT_CHANNELS, CameraTensors};
 use crate::san::SanEncoder;
 
@@ -46,6 +48,11 @@ impl ConvBn {
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         self.bn.forward(self.conv.forward(x))
     }
+
+    /// `forward(cat([x, ct], 1))`.
+    pub fn forward_joined(&self, x: Tensor<4>, ct: Tensor<4>) -> Tensor<4> {
+        self.bn.forward(conv_joined(&self.conv, x, ct))
+    }
 }
 
 /// ResNet's basic block, with a projected shortcut where the shape changes.
@@ -73,6 +80,18 @@ impl BasicBlock {
         };
         relu(y + skip)
     }
+
+    /// `forward(cat([x, ct], 1))`: both convolutions that read the joined input take it split.
+    pub fn forward_joined(&self, x: Tensor<4>, ct: Tensor<4>) -> Tensor<4> {
+        let Some(shortcut) = &self.shortcut else {
+            // The identity shortcut adds the joined input itself.
+            return self.forward(Tensor::cat(vec![x, ct], 1));
+        };
+        let y = self
+            .second
+            .forward(relu(self.first.forward_joined(x.clone(), ct.clone())));
+        relu(y + shortcut.forward_joined(x, ct))
+    }
 }
 
 /// One encoder stage: C_t joins its input, then residual blocks, the first with stride 2.
@@ -96,9 +115,12 @@ impl Stage {
     }
 
     pub fn forward(&self, x: Tensor<4>, ct: Tensor<4>) -> Tensor<4> {
-        self.blocks
-            .iter()
-            .fold(Tensor::cat(vec![x, ct], 1), |x, b| b.forward(x))
+        let mut blocks = self.blocks.iter();
+        let joined = match blocks.next() {
+            Some(first) => first.forward_joined(x, ct),
+            None => Tensor::cat(vec![x, ct], 1),
+        };
+        blocks.fold(joined, |x, b| b.forward(x))
     }
 }
 
@@ -120,7 +142,7 @@ impl ResnetEncoder {
     }
 
     pub fn forward(&self, image: Tensor<4>, ct: &CameraTensors) -> Features {
-        let stem = relu(self.stem.forward(Tensor::cat(vec![image, ct[0].clone()], 1)));
+        let stem = relu(self.stem.forward_joined(image, ct[0].clone()));
         let s1 = self.stages[0].forward(stem.clone(), ct[1].clone());
         let s2 = self.stages[1].forward(s1.clone(), ct[2].clone());
         let s3 = self.stages[2].forward(s2.clone(), ct[3].clone());

@@ -2,6 +2,7 @@
 //! geometry tensor C_t, its supervised and self-supervised training, and evaluation. It reads
 //! datasets and takes samples from any [`svdist_datasets::SampleSource`]; it never renders.
 
+pub mod camera_conv;
 pub mod camera_input;
 pub mod checkpoint;
 pub mod data;
