@@ -215,6 +215,48 @@ fn zeros_padding_reads_nothing_outside_the_image() {
     assert_eq!(&d[2..], &[0.0; 4], "{d:?}");
 }
 
+/// Which corners a location takes, at pixel coordinates on, just below and halfway between
+/// integers, and left of the image, where rounding to the nearest integer and flooring differ
+/// (the zeros-padding kernel floors by rounding). One row of texels (k + 1)², not linear in k,
+/// so that a wrong corner pair extrapolates to another value; every expected value is exact in
+/// f32.
+#[test]
+fn locations_on_and_between_texels_take_the_right_corners() {
+    let device = Device::flex().autodiff();
+    let options = GridSampleOptions::new(InterpolateMode::Bilinear)
+        .with_padding_mode(GridSamplePaddingMode::Zeros)
+        .with_align_corners(false);
+    let texels: Vec<f32> = (1..=8).map(|k| (k * k) as f32).collect();
+    let image = Tensor::<4>::from_data(TensorData::new(texels, [1, 1, 1, 8]), &device);
+    let e = 2f32.powi(-16);
+    // (pixel x, sampled value); outside the image is 0.
+    let cases = [
+        (0.0, 1.0),
+        (3.0, 16.0),
+        (7.0, 64.0),
+        (1.5, 6.5),
+        (2.5, 12.5),
+        (3.5, 20.5),
+        (4.0 - e, 25.0 - 9.0 * e),
+        (-0.25, 0.75),
+        (-0.5, 0.5),
+        (-1.0, 0.0),
+        (7.5, 32.0),
+        (8.0, 0.0),
+        (-3.0, 0.0),
+    ];
+    // Grid x for pixel x at width 8 without corner alignment: p = 4·(g + 1) − 1/2; y 0 is the
+    // row's centre. Every g here is exact in f32.
+    let grid: Vec<f32> = cases
+        .iter()
+        .flat_map(|&(px, _)| [(px + 0.5) / 4.0 - 1.0, 0.0])
+        .collect();
+    let grid = Tensor::<4>::from_data(TensorData::new(grid, [1, 1, cases.len(), 2]), &device);
+    let got = values(image.grid_sample_2d(grid, options));
+    let want: Vec<f32> = cases.iter().map(|&(_, v)| v).collect();
+    assert_eq!(got, want, "pixel x {:?}", cases.map(|c| c.0));
+}
+
 /// The loss of each of fifty self-supervised steps (the WoodScape fixture, the pose network, the
 /// default three-level pyramid, and L_dc at weight 0.1, which samples the source distance with
 /// border padding) as burn gave them before the vendored kernels: recorded with this build made
