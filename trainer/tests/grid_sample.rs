@@ -193,12 +193,17 @@ fn bilinear_sampling_and_its_gradients_match_the_oracle() {
 /// Zeros padding reads nothing outside the image: a NaN texel there does not reach a location
 /// whose corners outside the image would read it, and a coordinate far outside samples 0 with a
 /// gradient of 0 (PyTorch's kernel skips outside corners the same way).
+/// The photometric warp's sampling: bilinear, zeros padding, corners not aligned.
+fn bilinear_zeros() -> GridSampleOptions {
+    GridSampleOptions::new(InterpolateMode::Bilinear)
+        .with_padding_mode(GridSamplePaddingMode::Zeros)
+        .with_align_corners(false)
+}
+
 #[test]
 fn zeros_padding_reads_nothing_outside_the_image() {
     let device = Device::flex().autodiff();
-    let options = GridSampleOptions::new(InterpolateMode::Bilinear)
-        .with_padding_mode(GridSamplePaddingMode::Zeros)
-        .with_align_corners(false);
+    let options = bilinear_zeros();
     let image = Tensor::<4>::from_data(TensorData::new(vec![f32::NAN, 1.0, 2.0, 3.0], [1, 1, 2, 2]), &device);
     // (1, 1) is pixel (1.5, 1.5): of its corners only texel (1, 1) = 3 is inside, weight 1/4.
     // 1e30 is far past the right edge; −1e30 far above the top.
@@ -223,9 +228,7 @@ fn zeros_padding_reads_nothing_outside_the_image() {
 #[test]
 fn locations_on_and_between_texels_take_the_right_corners() {
     let device = Device::flex().autodiff();
-    let options = GridSampleOptions::new(InterpolateMode::Bilinear)
-        .with_padding_mode(GridSamplePaddingMode::Zeros)
-        .with_align_corners(false);
+    let options = bilinear_zeros();
     let texels: Vec<f32> = (1..=8).map(|k| (k * k) as f32).collect();
     let image = Tensor::<4>::from_data(TensorData::new(texels, [1, 1, 1, 8]), &device);
     let e = 2f32.powi(-16);
